@@ -1,0 +1,1 @@
+"""Command-line verbs: each module defines register(subparsers) and sets func=run."""
