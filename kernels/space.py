@@ -1,0 +1,38 @@
+"""Periodic-box geometry on the device: wrapping and minimum-image vectors (float64)."""
+
+import warp as wp
+
+
+@wp.func
+def min_image(d: wp.vec3d, L: wp.vec3d, periodic: wp.vec3i) -> wp.vec3d:
+    """Minimum-image version of the separation vector d [m] in a box of edges L."""
+    out = d
+    for a in range(3):
+        if periodic[a] != 0:
+            out[a] = d[a] - L[a] * wp.round(d[a] / L[a])
+    return out
+
+
+@wp.func
+def wrap(x: wp.vec3d, L: wp.vec3d, periodic: wp.vec3i) -> wp.vec3d:
+    """Position x wrapped into [0, L) along periodic axes."""
+    out = x
+    for a in range(3):
+        if periodic[a] != 0:
+            v = x[a] - L[a] * wp.floor(x[a] / L[a])
+            if v >= L[a]:
+                v = wp.float64(0.0)
+            out[a] = v
+    return out
+
+
+@wp.func
+def to_grid(x: wp.vec3d, inv_cell: wp.vec3d) -> wp.vec3d:
+    """Scale a position into hash-grid units (one unit = one cell along each axis)."""
+    return wp.vec3d(x[0] * inv_cell[0], x[1] * inv_cell[1], x[2] * inv_cell[2])
+
+
+@wp.kernel
+def scale_points(x: wp.array(dtype=wp.vec3d), inv_cell: wp.vec3d, out: wp.array(dtype=wp.vec3d)):
+    i = wp.tid()
+    out[i] = to_grid(x[i], inv_cell)
