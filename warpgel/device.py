@@ -16,7 +16,7 @@ def init() -> None:
     global _initialised
     if _initialised:
         return
-    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING
     cache = os.environ.get("WARP_CACHE_PATH")
     if cache:
         wp.config.kernel_cache_dir = cache

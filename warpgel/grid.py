@@ -18,15 +18,18 @@ from .errors import InputError
 
 
 class BoxGrid:
-    def __init__(self, box: Box, cutoff: float, n: int, device: str):
+    def __init__(self, box: Box, cutoff: float, n: int, device: str, max_pair_distance: float | None = None):
+        """cutoff: smallest cell edge [m]; max_pair_distance: the largest centre distance that
+        must be resolved by the minimum image (default cutoff); it must stay below L/2."""
         if not np.isfinite(cutoff) or cutoff <= 0:
             raise InputError(f"neighbour cutoff must be positive, got {cutoff}")
         L = box.L
+        reach = cutoff if max_pair_distance is None else float(max_pair_distance)
         for a in range(3):
-            if box.periodic[a] and L[a] < 2.0 * cutoff:
+            if box.periodic[a] and L[a] < 2.0 * reach:
                 raise InputError(
                     f"periodic box edge {'xyz'[a]} = {L[a]:.4g} m is shorter than twice the interaction "
-                    f"cutoff {cutoff:.4g} m: enlarge the box or use fewer/smaller particles"
+                    f"range {reach:.4g} m: enlarge the box or use fewer/smaller particles"
                 )
         dims = np.maximum(1, np.floor(L / cutoff).astype(np.int64))
         # Cap the cell count near 2 N (bigger cells stay correct, they only hold more points).
