@@ -733,8 +733,9 @@ class Simulation:
         for name in self.STATE_ARRAYS:
             arr = getattr(self, name)
             val = np.asarray(d[name])
-            if val.shape != tuple(arr.shape):
-                raise InputError(f"checkpoint array {name} has shape {val.shape}, expected {tuple(arr.shape)}")
+            expect = tuple(arr.shape) + ((3,) if arr.dtype == wp.vec3d else ())
+            if val.shape != expect:
+                raise InputError(f"checkpoint array {name} has shape {val.shape}, expected {expect}")
             arr.assign(val)
         self._rho = np.asarray(d["rho"], dtype=np.float64)
         sc = d["scalars"]
