@@ -32,9 +32,9 @@ def count_pairs(
     i = wp.tid()
     xi = x[i]
     ri = r[i]
-    n = int(0)
+    n = int(0)  # noqa: UP018 (Warp needs a typed, mutable loop variable)
     query = wp.hash_grid_query(grid, to_grid(xi, inv_cell), wp.float64(1.0))
-    j = int(0)
+    j = int(0)  # noqa: UP018 (Warp needs a typed, mutable loop variable)
     while wp.hash_grid_query_next(query, j):
         if j > i:
             d = min_image(x[j] - xi, L, periodic)
@@ -67,7 +67,7 @@ def fill_pairs(
     ri = r[i]
     k = offsets[i]
     query = wp.hash_grid_query(grid, to_grid(xi, inv_cell), wp.float64(1.0))
-    j = int(0)
+    j = int(0)  # noqa: UP018 (Warp needs a typed, mutable loop variable)
     while wp.hash_grid_query_next(query, j):
         if j > i:
             d = min_image(x[j] - xi, L, periodic)
@@ -97,7 +97,7 @@ def pair_distance_histogram(
     xi = x[i]
     nb = hist.shape[0]
     query = wp.hash_grid_query(grid, to_grid(xi, inv_cell), wp.float64(1.0))
-    j = int(0)
+    j = int(0)  # noqa: UP018 (Warp needs a typed, mutable loop variable)
     while wp.hash_grid_query_next(query, j):
         if j > i:
             d = min_image(x[j] - xi, L, periodic)

@@ -1,0 +1,417 @@
+"""Text formats of the thesis software (appendix A.1) and extended XYZ for OVITO.
+
+- `.x`, `.y`, `.z`: three files with the same stem, one coordinate per line; opening any one
+  of them reads all three.
+- `.xyz`: one particle per line, x, y, z separated by tabs (any whitespace is accepted on
+  reading). A `.xyz` file whose first line is a single integer is read as extended XYZ.
+- `.txyz`: "stacked" data, a stack (frame) number then x, y, z per line, tab-separated.
+- `.extxyz`: extended XYZ (count line; comment line with Lattice="Lx 0 0 0 Ly 0 0 0 Lz",
+  Properties=species:S:1:pos:R:3:radius:R:1 and pbc="T T T"; one particle per line), which
+  OVITO opens with box, periodicity and radii. Species: S structure, V void, W wall.
+
+Blank lines and lines starting with '#' are skipped. Malformed files (ragged rows, text where
+a number belongs, NaN or infinite values, no particles) raise FileFormatError naming the file
+and line.
+
+The thesis formats hold coordinates only. Numbers are taken as metres (results of the
+analysis are in particle diameters, so any unit works when the diameter and box use the same
+one). `read` needs the particle diameter and the box: without `diameter` it is estimated as
+the median nearest-neighbour distance (touching particles of a gel), without `box` it is the
+bounding box of the spheres (centres -/+ d/2 along every axis; positions are shifted so its
+corner sits at the origin, the shift is kept in `structure.attrs["origin"]`). Both estimates
+are announced with a warning.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ..box import Box
+from ..errors import FileFormatError, InputError
+from ..structure import KIND_NAMES, STRUCTURE, VOID, WALL, Structure
+from .atomic import atomic_path
+
+COMPONENT_SUFFIXES = (".x", ".y", ".z")
+TEXT_SUFFIXES = (".x", ".y", ".z", ".xyz", ".txyz", ".extxyz")
+_SPECIES = {STRUCTURE: "S", VOID: "V", WALL: "W"}
+_SPECIES_KIND = {"S": STRUCTURE, "V": VOID, "W": WALL, **{v: k for k, v in KIND_NAMES.items()}}
+
+
+# -- parsing --------------------------------------------------------------------------------
+def _lines(path: Path):
+    try:
+        text = path.read_text(encoding="utf-8", errors="strict")
+    except FileNotFoundError:
+        raise FileFormatError(f"{path}: no such file") from None
+    except UnicodeDecodeError:
+        raise FileFormatError(f"{path}: not a text file") from None
+    except OSError as e:
+        raise FileFormatError(f"{path}: cannot read ({e.strerror})") from None
+    return text.splitlines()
+
+
+def _number(tok: str, path: Path, lineno: int) -> float:
+    try:
+        v = float(tok)
+    except ValueError:
+        raise FileFormatError(f"{path}:{lineno}: cannot read {tok!r} as a number") from None
+    if not math.isfinite(v):
+        raise FileFormatError(f"{path}:{lineno}: {tok!r} is not a finite number")
+    return v
+
+
+def read_table(path, ncols: int, what: str = "columns") -> np.ndarray:
+    """Rows of `ncols` numbers (whitespace-separated) as an (M, ncols) float64 array."""
+    path = Path(path)
+    rows = []
+    for lineno, line in enumerate(_lines(path), start=1):
+        s = line.strip()
+        if not s or s.startswith("#"):
+            continue
+        toks = s.split()
+        if len(toks) != ncols:
+            raise FileFormatError(f"{path}:{lineno}: expected {ncols} {what}, found {len(toks)}")
+        rows.append([_number(t, path, lineno) for t in toks])
+    if not rows:
+        raise FileFormatError(f"{path}: no particle coordinates")
+    return np.array(rows, dtype=np.float64)
+
+
+def _component_paths(path: Path) -> list[Path]:
+    return [path.with_suffix(s) for s in COMPONENT_SUFFIXES]
+
+
+def read_components(path) -> np.ndarray:
+    """Positions from a `.x`/`.y`/`.z` triple (any one of the three paths)."""
+    path = Path(path)
+    cols = []
+    for p in _component_paths(path):
+        if not p.exists():
+            raise FileFormatError(f"{p}: missing (a .x/.y/.z triple needs all three files)")
+        cols.append(read_table(p, 1, "number")[:, 0])
+    n = [c.size for c in cols]
+    if len(set(n)) != 1:
+        names = ", ".join(f"{p.name}: {k}" for p, k in zip(_component_paths(path), n, strict=True))
+        raise FileFormatError(f"{path.with_suffix('')}.x/.y/.z: different numbers of values ({names})")
+    return np.stack(cols, axis=1)
+
+
+def _is_extxyz(path: Path) -> bool:
+    for line in _lines(path):
+        s = line.strip()
+        if not s:
+            continue
+        return bool(re.fullmatch(r"\d+", s))
+    return False
+
+
+def read_stacked(path):
+    """`.txyz` rows: (stack numbers (M,) int64, positions (M, 3))."""
+    path = Path(path)
+    t = read_table(path, 4, "columns (stack, x, y, z)")
+    stacks = t[:, 0]
+    bad = np.flatnonzero(stacks != np.round(stacks))
+    if bad.size:
+        raise FileFormatError(f"{path}: stack number {stacks[bad[0]]!r} is not an integer")
+    return stacks.astype(np.int64), t[:, 1:]
+
+
+def _parse_extxyz(path: Path):
+    lines = _lines(path)
+    # Skip leading blank lines.
+    k = 0
+    while k < len(lines) and not lines[k].strip():
+        k += 1
+    if k >= len(lines):
+        raise FileFormatError(f"{path}: no particle coordinates")
+    try:
+        n = int(lines[k].strip())
+    except ValueError:
+        raise FileFormatError(f"{path}:{k + 1}: expected the particle count") from None
+    if k + 1 >= len(lines):
+        raise FileFormatError(f"{path}:{k + 2}: missing comment line")
+    comment = lines[k + 1]
+    info: dict[str, str] = {}
+    for key, q, u in re.findall(r'(\w+)=(?:"([^"]*)"|(\S+))', comment):
+        info[key.lower()] = q if q else u
+    props = info.get("properties", "species:S:1:pos:R:3")
+    fields = props.split(":")
+    if len(fields) % 3:
+        raise FileFormatError(f"{path}:{k + 2}: malformed Properties={props!r}")
+    cols: dict[str, tuple[int, int, str]] = {}
+    c = 0
+    for name, typ, cnt in zip(fields[0::3], fields[1::3], fields[2::3], strict=True):
+        try:
+            m = int(cnt)
+        except ValueError:
+            raise FileFormatError(f"{path}:{k + 2}: malformed Properties={props!r}") from None
+        cols[name.lower()] = (c, m, typ.upper())
+        c += m
+    if "pos" not in cols or cols["pos"][1] != 3:
+        raise FileFormatError(f"{path}:{k + 2}: Properties has no pos:R:3 column")
+    body = []
+    for lineno in range(k + 3, k + 3 + n):
+        if lineno - 1 >= len(lines):
+            raise FileFormatError(f"{path}:{lineno}: file ends after {lineno - k - 3} of {n} particles")
+        toks = lines[lineno - 1].split()
+        if len(toks) != c:
+            raise FileFormatError(f"{path}:{lineno}: expected {c} columns, found {len(toks)}")
+        body.append((lineno, toks))
+    p0 = cols["pos"][0]
+    x = np.array([[_number(t, path, ln) for t in toks[p0 : p0 + 3]] for ln, toks in body])
+    radii = None
+    if "radius" in cols:
+        r0 = cols["radius"][0]
+        radii = np.array([_number(toks[r0], path, ln) for ln, toks in body])
+    kind = None
+    if "species" in cols:
+        s0 = cols["species"][0]
+        kind = np.array([_SPECIES_KIND.get(toks[s0], STRUCTURE) for _, toks in body], dtype=np.int8)
+    box = None
+    if "lattice" in info:
+        try:
+            lat = np.array([float(v) for v in info["lattice"].split()]).reshape(3, 3)
+        except ValueError:
+            raise FileFormatError(f"{path}:{k + 2}: malformed Lattice") from None
+        if np.any(np.abs(lat - np.diag(np.diag(lat))) > 1e-12 * np.abs(lat).max()):
+            raise FileFormatError(f"{path}:{k + 2}: only orthorhombic (diagonal) lattices are supported")
+        pbc = info.get("pbc", "T T T").split()
+        periodic = [v.upper() in ("T", "TRUE", "1") for v in pbc] if len(pbc) == 3 else True
+        origin = np.zeros(3)
+        if "origin" in info:
+            origin = np.array([float(v) for v in info["origin"].split()])
+        box = (np.diag(lat), periodic, origin)
+    return x, radii, kind, box
+
+
+# -- structure assembly ---------------------------------------------------------------------
+def estimate_diameter(positions: np.ndarray, box: Box | None = None) -> float:
+    """Median nearest-neighbour centre distance (particles of a gel touch their neighbours)."""
+    from scipy.spatial import cKDTree
+
+    x = np.asarray(positions, dtype=np.float64)
+    if x.shape[0] < 2:
+        raise InputError("cannot estimate the particle diameter from fewer than two particles: give one")
+    if box is not None:
+        L = box.L
+        # Periodic axes wrap; non-periodic axes get a box large enough never to wrap.
+        span = np.where(box.periodic, L, 4.0 * (L + np.ptp(x, axis=0) + 1.0))
+        xx = np.where(box.periodic, box.wrap(x), x - x.min(axis=0))
+        tree = cKDTree(xx, boxsize=span)
+    else:
+        tree = cKDTree(x)
+    dist, _ = tree.query(tree.data, k=2)
+    d = float(np.median(dist[:, 1]))
+    if not d > 0:
+        raise InputError("cannot estimate the particle diameter: particles coincide; give the diameter")
+    return d
+
+
+def make_structure(
+    positions: np.ndarray,
+    diameter: float | None = None,
+    box=None,
+    periodic=True,
+    radii: np.ndarray | None = None,
+    kind: np.ndarray | None = None,
+    source: str = "",
+) -> Structure:
+    """A Structure from bare coordinates (module docstring: diameter and box inference)."""
+    x = np.asarray(positions, dtype=np.float64)
+    where = f"{source}: " if source else ""
+    bx = None
+    if box is not None:
+        bx = box if isinstance(box, Box) else Box(box, periodic)
+    if radii is None:
+        if diameter is None:
+            d = estimate_diameter(x, bx)
+            warnings.warn(
+                f"{where}no particle diameter given; estimated {d:.6g} from the median nearest-neighbour "
+                f"distance (pass --diameter)",
+                stacklevel=3,
+            )
+        else:
+            d = float(diameter)
+            if not np.isfinite(d) or d <= 0:
+                raise InputError(f"diameter must be positive, got {diameter!r}")
+        r = np.full(x.shape[0], 0.5 * d)
+    else:
+        r = np.asarray(radii, dtype=np.float64)
+    attrs = {}
+    if bx is None:
+        rmax = float(np.max(r))
+        lo = x.min(axis=0) - rmax
+        hi = x.max(axis=0) + rmax
+        bx = Box(hi - lo, periodic)
+        x = x - lo
+        attrs["origin"] = lo.tolist()
+        warnings.warn(
+            f"{where}no box given; using the bounding box of the spheres, "
+            f"{' x '.join(f'{v:.6g}' for v in bx.lengths)} (pass --box LX LY LZ)",
+            stacklevel=3,
+        )
+    s = Structure(x, r, bx, kind)
+    s.attrs.update(attrs)
+    if source:
+        s.attrs["source"] = source
+    return s
+
+
+def read_positions(path) -> np.ndarray:
+    """Bare coordinates of a `.x/.y/.z`, `.xyz` or (all stacks of a) `.txyz` file."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix in COMPONENT_SUFFIXES:
+        return read_components(path)
+    if suffix == ".txyz":
+        return read_stacked(path)[1]
+    if suffix in (".xyz", ".extxyz"):
+        if suffix == ".extxyz" or _is_extxyz(path):
+            return _parse_extxyz(path)[0]
+        return read_table(path, 3, "columns (x, y, z)")
+    raise FileFormatError(f"{path}: unknown text format {suffix!r} (use {', '.join(TEXT_SUFFIXES)})")
+
+
+def read(path, diameter: float | None = None, box=None, periodic=True) -> Structure:
+    """A Structure from a text file. box: Box or (Lx, Ly, Lz) (periodicity from `periodic`).
+
+    An extended XYZ file carries its own box, periodicity and radii (arguments override them).
+    A `.txyz` file gives its first stack (use `read_frames` for all).
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".txyz":
+        return read_frames(path, diameter, box, periodic)[0]
+    if suffix in (".xyz", ".extxyz") and (suffix == ".extxyz" or _is_extxyz(path)):
+        x, radii, kind, fbox = _parse_extxyz(path)
+        if diameter is not None:
+            radii = None
+        if box is None and fbox is not None:
+            L, per, origin = fbox
+            x = x - origin
+            box = Box(L, per)
+        return make_structure(x, diameter, box, periodic, radii, kind, str(path))
+    return make_structure(read_positions(path), diameter, box, periodic, source=str(path))
+
+
+def read_frames(path, diameter: float | None = None, box=None, periodic=True) -> list[Structure]:
+    """Every stack of a `.txyz` file as a Structure (attrs["stack"]), in increasing stack order.
+
+    The diameter is estimated on the first stack; an inferred box is the bounding box of all
+    stacks, so every frame shares one box and one origin. Other formats give one frame.
+    """
+    path = Path(path)
+    if path.suffix.lower() != ".txyz":
+        return [read(path, diameter, box, periodic)]
+    stacks, x = read_stacked(path)
+    keys = np.unique(stacks)
+    bx = None if box is None else (box if isinstance(box, Box) else Box(box, periodic))
+    if diameter is None:
+        d = estimate_diameter(x[stacks == keys[0]], bx)
+        warnings.warn(
+            f"{path}: no particle diameter given; estimated {d:.6g} from the median nearest-neighbour "
+            f"distance of stack {keys[0]} (pass --diameter)",
+            stacklevel=2,
+        )
+    else:
+        d = float(diameter)
+    origin = np.zeros(3)
+    if bx is None:
+        lo = x.min(axis=0) - 0.5 * d
+        bx = Box(x.max(axis=0) + 0.5 * d - lo, periodic)
+        origin = lo
+        warnings.warn(
+            f"{path}: no box given; using the bounding box of the spheres of all stacks, "
+            f"{' x '.join(f'{v:.6g}' for v in bx.lengths)} (pass --box LX LY LZ)",
+            stacklevel=2,
+        )
+    frames = []
+    for k in keys:
+        s = make_structure(x[stacks == k] - origin, d, bx, periodic, source=str(path))
+        s.attrs["stack"] = int(k)
+        if origin.any():
+            s.attrs["origin"] = origin.tolist()
+        frames.append(s)
+    return frames
+
+
+# -- writing --------------------------------------------------------------------------------
+def _fmt(v: float) -> str:
+    return repr(float(v))
+
+
+def write_xyz(path, positions) -> Path:
+    """Tab-separated x, y, z per line (thesis `.xyz`)."""
+    path = Path(path)
+    x = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    with atomic_path(path) as tmp, open(tmp, "w") as f:
+        for row in x:
+            f.write("\t".join(_fmt(v) for v in row) + "\n")
+    return path
+
+
+def write_components(path, positions) -> list[Path]:
+    """`.x`, `.y`, `.z` files with the stem of `path`."""
+    path = Path(path)
+    x = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    out = []
+    for a, p in enumerate(_component_paths(path)):
+        with atomic_path(p) as tmp, open(tmp, "w") as f:
+            for v in x[:, a]:
+                f.write(_fmt(v) + "\n")
+        out.append(p)
+    return out
+
+
+def write_frames(path, frames, stacks=None) -> Path:
+    """Stacked `.txyz`: frames are Structures or (N, 3) arrays; stacks default to 0, 1, ..."""
+    path = Path(path)
+    stacks = list(range(len(frames))) if stacks is None else [int(s) for s in stacks]
+    if len(stacks) != len(frames):
+        raise InputError("write_frames: one stack number per frame")
+    with atomic_path(path) as tmp, open(tmp, "w") as f:
+        for k, fr in zip(stacks, frames, strict=True):
+            x = fr.positions if isinstance(fr, Structure) else np.asarray(fr, dtype=np.float64).reshape(-1, 3)
+            for row in x:
+                f.write(f"{k}\t" + "\t".join(_fmt(v) for v in row) + "\n")
+    return path
+
+
+def write_extxyz(path, structure: Structure) -> Path:
+    """Extended XYZ with Lattice, pbc, species, positions and radii (opens in OVITO)."""
+    path = Path(path)
+    L = structure.box.L
+    lattice = " ".join(_fmt(v) for v in np.diag(L).ravel())
+    pbc = " ".join("T" if p else "F" for p in structure.box.periodic)
+    comment = f'Lattice="{lattice}" Properties=species:S:1:pos:R:3:radius:R:1 pbc="{pbc}" Origin="0 0 0"'
+    with atomic_path(path) as tmp, open(tmp, "w") as f:
+        f.write(f"{structure.n}\n{comment}\n")
+        for k, row, r in zip(structure.kind, structure.positions, structure.radii, strict=True):
+            f.write(f"{_SPECIES.get(int(k), 'S')} " + " ".join(_fmt(v) for v in row) + f" {_fmt(r)}\n")
+    return path
+
+
+def write(path, structure: Structure, **kw) -> Path | list[Path]:
+    """Write a Structure in the format given by the suffix (.x/.y/.z, .xyz, .txyz, .extxyz).
+
+    The thesis formats keep positions only (no radii, box or kinds): use `.extxyz` or HDF5 to
+    keep them.
+    """
+    if kw:
+        raise InputError(f"text formats take no options ({', '.join(kw)})")
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix in COMPONENT_SUFFIXES:
+        return write_components(path, structure.positions)
+    if suffix == ".xyz":
+        return write_xyz(path, structure.positions)
+    if suffix == ".txyz":
+        return write_frames(path, [structure], [structure.attrs.get("stack", 0)])
+    if suffix == ".extxyz":
+        return write_extxyz(path, structure)
+    raise FileFormatError(f"{path}: unknown output format {suffix!r} (use .h5, {', '.join(TEXT_SUFFIXES)})")
