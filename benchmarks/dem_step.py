@@ -87,7 +87,7 @@ def main() -> None:
         rows.append(bench(n, dev, steps, args.chunk))
         r = rows[-1]
         print(f"N={r['n']:>9d}  {r['particle_steps_per_s']:.3e} particle-steps/s  "
-              f"{r['bytes_per_particle']:.0f} B/particle  bonds/particle {r["bonds_per_particle"]:.2f}  contacts/particle {r["contacts_per_particle"]:.2f}  "
+              f"{r['bytes_per_particle']:.0f} B/particle  bonds/particle {r['bonds_per_particle']:.2f}  contacts/particle {r['contacts_per_particle']:.2f}  "
               f"({r['steps']} steps in {r['seconds']:.2f} s, {r['rebuilds']} rebuilds) on {r['device']}", flush=True)
     if args.json:
         with open(args.json, "w") as f:
