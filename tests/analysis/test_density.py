@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from warpgel import Box, Structure
 from warpgel.analysis.density import DensityFluctuation, cell_counts, density_difference
@@ -82,3 +84,18 @@ def test_errors():
         DensityFluctuation(nc_max=1)
     with pytest.raises(InputError):
         _ = DensityFluctuation().I_df
+
+
+@settings(max_examples=10, deadline=None, derandomize=True)
+@given(cells=st.tuples(*[st.integers(-5, 5)] * 3), seed=st.integers(0, 2**32 - 1))
+def test_property_permutation_and_whole_cell_shift(cells, seed):
+    # The grid is anchored at the box origin (as in the thesis), so sigma/E is invariant
+    # under permutations and under periodic shifts by whole cells of that grid; other shifts
+    # change it only statistically.
+    rng = np.random.default_rng(seed)
+    n, L, nc = 600, 6.0, 6
+    x = rng.random((n, 3)) * L
+    a = DensityFluctuation(nc_max=nc, nc_min=nc).compute(Structure(x, 0.2, Box(L)))
+    moved = x[rng.permutation(n)] + np.asarray(cells) * (L / nc)
+    b = DensityFluctuation(nc_max=nc, nc_min=nc).compute(Structure(moved, 0.2, Box(L)))
+    assert b.sigma_over_E == pytest.approx(a.sigma_over_E, rel=1e-12)

@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from warpgel import Box, Structure
 from warpgel.analysis.pores import PoreSizes, surface_distances
@@ -103,3 +105,26 @@ def test_errors():
         PoreSizes(n_points=0)
     with pytest.raises(InputError):
         _ = PoreSizes().r
+
+
+@settings(max_examples=5, deadline=None, derandomize=True)
+@given(
+    shift=st.tuples(*[st.floats(-20.0, 20.0, allow_nan=False)] * 3),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_property_shift_and_permutation(shift, seed):
+    # A permutation of the particles leaves every distance unchanged (exactly); a periodic
+    # shift moves the structure against the fixed test points, so the measures agree
+    # within the Monte Carlo error only.
+    rng = np.random.default_rng(seed)
+    n, L = 400, 8.0
+    x = rng.random((n, 3)) * L
+    a = PoreSizes(n_points=40_000, seed=1, device="cpu").compute(Structure(x, 0.5, Box(L)))
+    perm = rng.permutation(n)
+    b = PoreSizes(n_points=40_000, seed=1, device="cpu").compute(Structure(x[perm], 0.5, Box(L)))
+    np.testing.assert_array_equal(a.distances, b.distances)
+    c = PoreSizes(n_points=40_000, seed=1, device="cpu").compute(
+        Structure(x + np.asarray(shift), 0.5, Box(L))
+    )
+    assert abs(c.void_fraction - a.void_fraction) < 0.015  # ~4 sigma of two 4e4-point estimates
+    assert c.I_ps == pytest.approx(a.I_ps, rel=0.04)  # ~4 sigma

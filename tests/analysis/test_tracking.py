@@ -4,6 +4,8 @@ import itertools
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from warpgel import Box, Structure
 from warpgel.analysis.tracking import ParticleTracker
@@ -144,3 +146,25 @@ def test_errors():
         ParticleTracker(1.0).compute(np.array([[0.5, 0, 0, 0]]))
     with pytest.raises(InputError):
         _ = ParticleTracker(1.0).labels
+
+
+@settings(max_examples=10, deadline=None, derandomize=True)
+@given(
+    shift=st.tuples(*[st.floats(-30.0, 30.0, allow_nan=False)] * 3),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_property_periodic_shift_and_permutation(shift, seed):
+    rng = np.random.default_rng(seed)
+    L = 5.0
+    true = walks(rng, m=5, frames=4, L=L)
+    box = Box(L)
+    a = ParticleTracker(0.4, box=box).compute(list(true))
+    perms = [rng.permutation(true.shape[1]) for _ in range(true.shape[0])]
+    b = ParticleTracker(0.4, box=box).compute(
+        [f[p] + np.asarray(shift) for f, p in zip(true, perms, strict=True)]
+    )
+    # Same trajectories up to renaming: map b's ids onto a's through the first frame.
+    rename = np.empty(true.shape[1], dtype=np.int64)
+    rename[b.labels[0]] = a.labels[0][perms[0]]
+    for t in range(true.shape[0]):
+        np.testing.assert_array_equal(rename[b.labels[t]], a.labels[t][perms[t]])

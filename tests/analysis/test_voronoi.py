@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial import cKDTree
 
 from warpgel import Box, Structure
@@ -153,3 +155,18 @@ def test_errors():
         voronoi_volumes(Structure([[1.0, 1.0, 1.0], [1.0, 1.0, 1.0], [2.0, 2, 2]], 0.1, Box(4.0)))
     with pytest.raises(InputError):
         _ = Voronoi().k_fit
+
+
+@settings(max_examples=8, deadline=None, derandomize=True)
+@given(
+    shift=st.tuples(*[st.floats(-20.0, 20.0, allow_nan=False)] * 3),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_property_periodic_shift_and_permutation(shift, seed):
+    rng = np.random.default_rng(seed)
+    n, L = 300, 6.0
+    x = rng.random((n, 3)) * L
+    v = voronoi_volumes(Structure(x, 0.1, Box(L)))
+    perm = rng.permutation(n)
+    moved = Structure(x[perm] + np.asarray(shift), 0.1, Box(L))  # wrapped on construction
+    np.testing.assert_allclose(voronoi_volumes(moved), v[perm], rtol=1e-9)
