@@ -9,6 +9,9 @@ vertices v, the empty sphere through v and the particle centre lies inside the r
 covered by originals and images; otherwise the margin is doubled and the tessellation
 redone, so the result does not depend on the margin.
 
+The tessellation is of the particle centres (plain Voronoi, as in the thesis, which treats
+monosized spheres); radii enter only through V_min.
+
 Cell volumes come from the ridges (faces): a face of area A shared by centres p and q lies
 on the bisecting plane at distance |p - q| / 2 from each, adding A |p - q| / 6 to both cells.
 """
@@ -19,6 +22,7 @@ import itertools
 
 import numpy as np
 from scipy.optimize import curve_fit
+from scipy.spatial import QhullError
 from scipy.spatial import Voronoi as _QhullVoronoi
 from scipy.special import gammaln
 
@@ -92,7 +96,11 @@ def voronoi_volumes(structure: Structure, margin: float | None = None, max_tries
     for _ in range(max_tries):
         m = min(m, float(L.min()))
         pts, src = _images(x, L, box.periodic, m, on_face)
-        vor = _QhullVoronoi(pts)
+        try:
+            vor = _QhullVoronoi(pts)
+        except QhullError as e:
+            first = str(e).strip().splitlines()[0] if str(e).strip() else "degenerate input"
+            raise InputError(f"Voronoi tessellation failed in Qhull: {first}") from None
         vols, needed = _cell_volumes(vor, n, L, m)
         if needed <= m:
             if np.any(vols <= 0):
