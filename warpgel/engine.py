@@ -471,9 +471,9 @@ class Simulation:
         )
 
     def _graph(self, k: int):
+        """CUDA graph of k steps (captured on first use; the caller warms modules up first)."""
         g = self._graphs.get(k)
         if g is None:
-            # warm-up outside capture so every kernel module is loaded
             with wp.ScopedCapture(device=self.device) as cap:
                 for _ in range(k):
                     self._body()
@@ -482,7 +482,11 @@ class Simulation:
         return g
 
     def run(self, steps: int, *, chunk: int = 64) -> Simulation:
-        """Advance `steps` steps. Errors (overflow, divergence) are checked every chunk."""
+        """Advance `steps` steps. Errors (overflow, divergence) are checked every chunk.
+
+        On CUDA, full chunks replay a captured graph; the first chunk after any change that
+        invalidates graphs runs uncaptured (it loads every kernel module).
+        """
         steps = int(steps)
         if steps < 0:
             raise InputError("steps must be >= 0")
@@ -490,11 +494,20 @@ class Simulation:
         cuda_graph = self.use_graph and wp.get_device(self.device).is_cuda
         while done < steps:
             k = min(chunk, steps - done)
-            if cuda_graph and k == chunk:
-                wp.capture_launch(self._graph(k))
+            if cuda_graph and k == chunk and self._graphs.get("warm"):
+                try:
+                    graph = self._graph(k)
+                except Exception as e:  # pragma: no cover - depends on driver support
+                    import warnings
+
+                    warnings.warn(f"CUDA graph capture failed ({e}); running without graphs", stacklevel=2)
+                    self.use_graph = cuda_graph = False
+                    continue
+                wp.capture_launch(graph)
             else:
                 for _ in range(k):
                     self._body()
+                self._graphs["warm"] = True
             done += k
             self.step_count += k
             self.time += k * self._dt

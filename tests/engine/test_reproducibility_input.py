@@ -125,3 +125,25 @@ def test_density_scaling_is_explicit_and_reported():
     assert scaled.critical_dt() == pytest.approx(10 * base.critical_dt(), rel=1e-12)
     assert scaled.info()["density_scaling"] == 100.0
     assert math.isclose(scaled.masses[0], 100 * base.masses[0])
+
+
+@pytest.mark.cuda
+def test_cuda_graph_replay_equals_plain_launches():
+    a = _sim("cuda")
+    b = _sim("cuda")
+    b.use_graph = False
+    a.run(640)
+    b.run(640)
+    assert a.diagnostics.rebuilds == b.diagnostics.rebuilds > 1
+    np.testing.assert_array_equal(a.positions, b.positions)
+    np.testing.assert_array_equal(a.velocities, b.velocities)
+
+
+@pytest.mark.cuda
+def test_cuda_matches_cpu_closely():
+    a = _sim("cpu")
+    b = _sim("cuda")
+    a.run(200)
+    b.run(200)
+    # same arithmetic, different FMA contraction: agreement to round-off growth
+    np.testing.assert_allclose(b.positions, a.positions, rtol=0, atol=1e-6 * R)
