@@ -46,8 +46,9 @@ def device_bytes(sim: Simulation) -> int:
 
 def bench(n: int, device: str, steps: int, chunk: int) -> dict:
     s = packing(n)
-    model = ContactModel(kn=100.0, ks=10.0, friction=0.3, damping=0.7,
-                         bond_normal_strength=1e-4, bond_shear_strength=1e-6)
+    model = ContactModel(
+        kn=100.0, ks=10.0, friction=0.3, damping=0.7, bond_normal_strength=1e-4, bond_shear_strength=1e-6
+    )
     sim = Simulation(s, model, device=device, capacity=16, contacts=12)
     nb = sim.install_bonds(tolerance=0.0)
     sim.velocities = np.random.default_rng(1).normal(scale=1e-3, size=(sim.n, 3))
@@ -86,9 +87,13 @@ def main() -> None:
         steps = args.steps or (2000 if wp.get_device(dev).is_cuda else 50) * (1 if n <= 100_000 else 1)
         rows.append(bench(n, dev, steps, args.chunk))
         r = rows[-1]
-        print(f"N={r['n']:>9d}  {r['particle_steps_per_s']:.3e} particle-steps/s  "
-              f"{r['bytes_per_particle']:.0f} B/particle  bonds/particle {r['bonds_per_particle']:.2f}  contacts/particle {r['contacts_per_particle']:.2f}  "
-              f"({r['steps']} steps in {r['seconds']:.2f} s, {r['rebuilds']} rebuilds) on {r['device']}", flush=True)
+        print(
+            f"N={r['n']:>9d}  {r['particle_steps_per_s']:.3e} particle-steps/s  "
+            f"{r['bytes_per_particle']:.0f} B/particle  bonds/particle {r['bonds_per_particle']:.2f}  "
+            f"contacts/particle {r['contacts_per_particle']:.2f}  "
+            f"({r['steps']} steps in {r['seconds']:.2f} s, {r['rebuilds']} rebuilds) on {r['device']}",
+            flush=True,
+        )
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=1)

@@ -98,7 +98,7 @@ def pair_force(
     fs = fs + vs * (Ks * mat.dt)
     fn_mag = Kn * U  # > 0 compression, < 0 tension (bonded only)
     bonded = bonded_old
-    broke = int(0)
+    broke = 0
     if bonded != 0:
         if fn_mag < wp.float64(0.0) and -fn_mag >= mat.bond_fn:
             bonded = 0
@@ -167,8 +167,23 @@ def contact_forces(
             a = wp.min(i, j)
             b = wp.max(i, j)
             p = pair_force(
-                x[a], x[b], v[a], v[b], w[a], w[b], radius[a], radius[b],
-                kn[a], kn[b], ks[a], ks[b], fs_hist[i, s], wp.int32(bond[i, s]), L, periodic, mat,
+                x[a],
+                x[b],
+                v[a],
+                v[b],
+                w[a],
+                w[b],
+                radius[a],
+                radius[b],
+                kn[a],
+                kn[b],
+                ks[a],
+                ks[b],
+                fs_hist[i, s],
+                wp.int32(bond[i, s]),
+                L,
+                periodic,
+                mat,
             )
             if p.broke != 0 and i == a:
                 wp.atomic_add(status, 4 + p.broke, 1)
@@ -201,8 +216,23 @@ def contact_forces(
                     wp.atomic_max(status, 2, i + 1)
                 else:
                     p = pair_force(
-                        x[a], x[b], v[a], v[b], w[a], w[b], radius[a], radius[b],
-                        kn[a], kn[b], ks[a], ks[b], zero, 0, L, periodic, mat,
+                        x[a],
+                        x[b],
+                        v[a],
+                        v[b],
+                        w[a],
+                        w[b],
+                        radius[a],
+                        radius[b],
+                        kn[a],
+                        kn[b],
+                        ks[a],
+                        ks[b],
+                        zero,
+                        0,
+                        L,
+                        periodic,
+                        mat,
                     )
                     if p.active != 0:
                         partner[i, s] = j
@@ -305,7 +335,7 @@ def contact_observables(
     i = wp.tid()
     e = wp.float64(0.0)
     fm = wp.float64(0.0)
-    nc = int(0)
+    nc = 0
     for s in range(partner.shape[1]):
         j = partner[i, s]
         if j >= 0:

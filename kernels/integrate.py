@@ -91,7 +91,9 @@ def kinetic(
 
 
 @wp.kernel
-def zero_velocities(v: wp.array(dtype=wp.vec3d), w: wp.array(dtype=wp.vec3d), motion: wp.array(dtype=wp.int8)):
+def zero_velocities(
+    v: wp.array(dtype=wp.vec3d), w: wp.array(dtype=wp.vec3d), motion: wp.array(dtype=wp.int8)
+):
     i = wp.tid()
     if motion[i] == wp.int8(0):
         v[i] = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(0.0))

@@ -49,11 +49,23 @@ def test_demo_writes_run_file(tmp_path):
 
 def test_hdf5_roundtrip_and_atomic_write(tmp_path, rng):
     box = wg.Box((3.0, 4.0, 5.0), periodic=(True, False, True))
-    s = wg.Structure(rng.uniform(0, 1, (10, 3)) * [3, 4, 5], rng.uniform(0.1, 0.2, 10), box,
-                     kind=np.r_[np.zeros(8), 1, 2], bonds=[[0, 1], [5, 2]])
+    s = wg.Structure(
+        rng.uniform(0, 1, (10, 3)) * [3, 4, 5],
+        rng.uniform(0.1, 0.2, 10),
+        box,
+        kind=np.r_[np.zeros(8), 1, 2],
+        bonds=[[0, 1], [5, 2]],
+    )
     path = tmp_path / "run.h5"
-    hdf5.write(path, s, params={"a": 1}, series={"q": [1, 2, 3]}, results={"q_i": 0.5},
-               snapshots={0: {"positions": s.positions}}, seed=7)
+    hdf5.write(
+        path,
+        s,
+        params={"a": 1},
+        series={"q": [1, 2, 3]},
+        results={"q_i": 0.5},
+        snapshots={0: {"positions": s.positions}},
+        seed=7,
+    )
     back = hdf5.read(path)
     t = back["structure"]
     np.testing.assert_array_equal(t.positions, s.positions)
@@ -86,8 +98,22 @@ def test_kernels_package_is_importable_from_editable_install_and_wheel(tmp_path)
     import warpgel.kernels.contacts as kc
 
     assert kc.__name__ == "warpgel.kernels.contacts"
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-                    "-w", str(tmp_path), "."], check=True, cwd=str(__import__("pathlib").Path(__file__).parents[1]))
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(tmp_path),
+            ".",
+        ],
+        check=True,
+        cwd=str(__import__("pathlib").Path(__file__).parents[1]),
+    )
     wheel = next(tmp_path.glob("warpgel-*.whl"))
     names = zipfile.ZipFile(wheel).namelist()
     for mod in ("space", "neighbors", "contacts", "integrate", "stress"):

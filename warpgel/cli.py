@@ -28,7 +28,9 @@ def add_common(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="warpgel", description="Simulator for coagulated colloidal particle gels.")
+    parser = argparse.ArgumentParser(
+        prog="warpgel", description="Simulator for coagulated colloidal particle gels."
+    )
     parser.add_argument("--version", action="version", version=f"warpgel {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     groups: dict[str, argparse._SubParsersAction] = {}

@@ -158,9 +158,13 @@ class Simulation:
         ks = _per_particle(self.model.ks, kind, "ks")
         rho = _per_particle(self.model.density, kind, "density")
         if np.any(kn <= 0):
-            raise InputError(f"normal stiffness kn must be > 0 (particle {int(np.argmin(kn))} has {kn.min()})")
+            raise InputError(
+                f"normal stiffness kn must be > 0 (particle {int(np.argmin(kn))} has {kn.min()})"
+            )
         if np.any(ks < 0):
-            raise InputError(f"shear stiffness ks must be >= 0 (particle {int(np.argmin(ks))} has {ks.min()})")
+            raise InputError(
+                f"shear stiffness ks must be >= 0 (particle {int(np.argmin(ks))} has {ks.min()})"
+            )
         if np.any(rho <= 0):
             raise InputError(f"density must be > 0 (particle {int(np.argmin(rho))} has {rho.min()})")
         self._rho = rho
@@ -240,8 +244,14 @@ class Simulation:
         contacts, *_ = _kernels()
         m = contacts.Material()
         m.friction = float(self.model.friction)
-        m.bond_fn = float(self.model.bond_normal_strength) if math.isfinite(self.model.bond_normal_strength) else 1e300
-        m.bond_fs = float(self.model.bond_shear_strength) if math.isfinite(self.model.bond_shear_strength) else 1e300
+        m.bond_fn = (
+            float(self.model.bond_normal_strength)
+            if math.isfinite(self.model.bond_normal_strength)
+            else 1e300
+        )
+        m.bond_fs = (
+            float(self.model.bond_shear_strength) if math.isfinite(self.model.bond_shear_strength) else 1e300
+        )
         m.dt = float(self._dt)
         return m
 
@@ -379,7 +389,8 @@ class Simulation:
         crit = self.critical_dt()
         if self._dt is not None and self._dt > crit * (1 + 1e-12):
             raise InputError(
-                f"after the radius change the time step {self._dt:.4g} s exceeds the critical step {crit:.4g} s"
+                f"after the radius change the time step {self._dt:.4g} s exceeds the critical step "
+                f"{crit:.4g} s"
             )
         self.request_rebuild()
 
@@ -418,7 +429,9 @@ class Simulation:
         # allow some growth before the grid must be remade (void growth)
         self._grid_rmax = rmax * 1.1
         cutoff = 2.0 * self._grid_rmax + self.skin + self.reach
-        self._grid = BoxGrid(self.box, cutoff, self.n, self.device, max_pair_distance=2.0 * rmax + self.skin + self.reach)
+        self._grid = BoxGrid(
+            self.box, cutoff, self.n, self.device, max_pair_distance=2.0 * rmax + self.skin + self.reach
+        )
         self._graphs.clear()
 
     def _rebuild(self) -> None:
@@ -428,13 +441,22 @@ class Simulation:
             nb.build_candidates,
             self.n,
             inputs=[
-                self._grid.id, self.x, self.radius, self.L, self.periodic, self._grid.inv_cell,
-                float(self.skin + self.reach), self.cand, self.count, self.status,
+                self._grid.id,
+                self.x,
+                self.radius,
+                self.L,
+                self.periodic,
+                self._grid.inv_cell,
+                float(self.skin + self.reach),
+                self.cand,
+                self.count,
+                self.status,
             ],
             device=self.device,
         )
         wp.launch(
-            nb.reset_reference, self.n,
+            nb.reset_reference,
+            self.n,
             inputs=[self.x, self.radius, self.x_ref, self.r_ref, self.rebuild_flag, self.status],
             device=self.device,
         )
@@ -448,8 +470,20 @@ class Simulation:
             contacts.contact_forces,
             self.n,
             inputs=[
-                self.x, self.v, self.w, self.radius, self.kn, self.ks, self.cand, self.count,
-                self.partner, self.fs, self.bond, self.L, self.periodic, self._mat(),
+                self.x,
+                self.v,
+                self.w,
+                self.radius,
+                self.kn,
+                self.ks,
+                self.cand,
+                self.count,
+                self.partner,
+                self.fs,
+                self.bond,
+                self.L,
+                self.periodic,
+                self._mat(),
             ],
             outputs=[self.f, self.t, self.status],
             device=self.device,
@@ -463,9 +497,25 @@ class Simulation:
             integ.integrate,
             self.n,
             inputs=[
-                self.x, self.v, self.w, self.f, self.t, self.f_ext, self.inv_mass, self.inv_inertia,
-                self.motion, self.radius, self.x_ref, self.r_ref, float(self.model.damping),
-                float(self._dt), 0.5 * self.skin, self.L, self.periodic, self.rebuild_flag, self.status,
+                self.x,
+                self.v,
+                self.w,
+                self.f,
+                self.t,
+                self.f_ext,
+                self.inv_mass,
+                self.inv_inertia,
+                self.motion,
+                self.radius,
+                self.x_ref,
+                self.r_ref,
+                float(self.model.damping),
+                float(self._dt),
+                0.5 * self.skin,
+                self.L,
+                self.periodic,
+                self.rebuild_flag,
+                self.status,
             ],
             device=self.device,
         )
@@ -560,8 +610,19 @@ class Simulation:
             contacts.install_bonds,
             self.n,
             inputs=[
-                self.x, self.radius, self.kind, self.cand, self.count, self.partner, self.fs, self.bond,
-                self.L, self.periodic, float(tolerance), mask, self.status,
+                self.x,
+                self.radius,
+                self.kind,
+                self.cand,
+                self.count,
+                self.partner,
+                self.fs,
+                self.bond,
+                self.L,
+                self.periodic,
+                float(tolerance),
+                mask,
+                self.status,
             ],
             device=self.device,
         )
@@ -586,8 +647,12 @@ class Simulation:
                     used[a] = used[b] = True
                     take[q] = True
             batch = wp.array(remaining[take], dtype=wp.int32, device=self.device)
-            wp.launch(contacts.bond_pairs, len(batch), inputs=[batch, self.partner, self.fs, self.bond, self.status],
-                      device=self.device)
+            wp.launch(
+                contacts.bond_pairs,
+                len(batch),
+                inputs=[batch, self.partner, self.fs, self.bond, self.status],
+                device=self.device,
+            )
             remaining = remaining[~take]
         self._check_status()
 
@@ -616,8 +681,12 @@ class Simulation:
         _, integ, _, _ = _kernels()
         ke_t = wp.zeros(self.n, dtype=wp.float64, device=self.device)
         ke_r = wp.zeros(self.n, dtype=wp.float64, device=self.device)
-        wp.launch(integ.kinetic, self.n, inputs=[self.v, self.w, self.inv_mass, self.inv_inertia, ke_t, ke_r],
-                  device=self.device)
+        wp.launch(
+            integ.kinetic,
+            self.n,
+            inputs=[self.v, self.w, self.inv_mass, self.inv_inertia, ke_t, ke_r],
+            device=self.device,
+        )
         return float(np.sum(ke_t.numpy())), float(np.sum(ke_r.numpy()))
 
     def _contact_state(self):
@@ -628,8 +697,22 @@ class Simulation:
         wp.launch(
             contacts.contact_observables,
             self.n,
-            inputs=[self.x, self.v, self.w, self.radius, self.kn, self.ks, self.partner, self.fs, self.bond,
-                    self.L, self.periodic, strain, fsum, nc],
+            inputs=[
+                self.x,
+                self.v,
+                self.w,
+                self.radius,
+                self.kn,
+                self.ks,
+                self.partner,
+                self.fs,
+                self.bond,
+                self.L,
+                self.periodic,
+                strain,
+                fsum,
+                nc,
+            ],
             device=self.device,
         )
         return strain.numpy(), fsum.numpy(), nc.numpy()
@@ -663,9 +746,23 @@ class Simulation:
         contacts, *_ = _kernels()
         fn = wp.zeros((self.n, self.n_slots), dtype=wp.float64, device=self.device)
         ov = wp.zeros((self.n, self.n_slots), dtype=wp.float64, device=self.device)
-        wp.launch(contacts.export_contacts, self.n,
-                  inputs=[self.x, self.radius, self.kn, self.partner, self.fs, self.bond, self.L, self.periodic,
-                          fn, ov], device=self.device)
+        wp.launch(
+            contacts.export_contacts,
+            self.n,
+            inputs=[
+                self.x,
+                self.radius,
+                self.kn,
+                self.partner,
+                self.fs,
+                self.bond,
+                self.L,
+                self.periodic,
+                fn,
+                ov,
+            ],
+            device=self.device,
+        )
         part = self.partner.numpy()
         i, s = np.nonzero(part >= 0)
         j = part[i, s]
@@ -703,16 +800,31 @@ class Simulation:
         if len(pairs):
             dist = np.linalg.norm(self.box.minimum_image(xs[pairs[:, 1]] - xs[pairs[:, 0]]), axis=1)
             ok = dist < (1 + tolerance) * (rs[pairs[:, 0]] + rs[pairs[:, 1]])
-            z += np.bincount(pairs[ok, 0], minlength=xs.shape[0]) + np.bincount(pairs[ok, 1], minlength=xs.shape[0])
+            z += np.bincount(pairs[ok, 0], minlength=xs.shape[0]) + np.bincount(
+                pairs[ok, 1], minlength=xs.shape[0]
+            )
         return z
 
     def particle_stress(self) -> np.ndarray:
         """Per-particle stress tensors (N, 3, 3) [Pa], tension positive: (1/V_i) sum x_c (x) F_c."""
         *_, stress = _kernels()
         out = wp.zeros(self.n, dtype=wp.mat33d, device=self.device)
-        wp.launch(stress.particle_stress, self.n,
-                  inputs=[self.x, self.radius, self.kn, self.partner, self.fs, self.bond, self.L, self.periodic, out],
-                  device=self.device)
+        wp.launch(
+            stress.particle_stress,
+            self.n,
+            inputs=[
+                self.x,
+                self.radius,
+                self.kn,
+                self.partner,
+                self.fs,
+                self.bond,
+                self.L,
+                self.periodic,
+                out,
+            ],
+            device=self.device,
+        )
         r = self.radii
         return out.numpy().astype(np.float64) / (4.0 / 3.0 * np.pi * r**3)[:, None, None]
 
@@ -728,17 +840,40 @@ class Simulation:
         return s if mask is None else s.select(mask)
 
     # ------------------------------------------------------------------ checkpoints
-    STATE_ARRAYS = ("x", "v", "w", "f_ext", "radius", "kn", "ks", "kind", "motion", "inv_mass",
-                    "inv_inertia", "partner", "fs", "bond", "status")
+    STATE_ARRAYS = (
+        "x",
+        "v",
+        "w",
+        "f_ext",
+        "radius",
+        "kn",
+        "ks",
+        "kind",
+        "motion",
+        "inv_mass",
+        "inv_inertia",
+        "partner",
+        "fs",
+        "bond",
+        "status",
+    )
 
     def state_dict(self) -> dict:
         """Everything needed to resume bit-identically (host arrays + scalars)."""
         d = {name: getattr(self, name).numpy().copy() for name in self.STATE_ARRAYS}
         d["rho"] = self._rho.copy()
         d["scalars"] = {
-            "step": self.step_count, "time": self.time, "dt": self._dt, "seed": self.seed,
-            "skin": self.skin, "reach": self.reach, "capacity": self.capacity, "contacts": self.n_slots,
-            "density_scaling": self.density_scaling, "safety": self.safety, "rebuilds": self.diagnostics.rebuilds,
+            "step": self.step_count,
+            "time": self.time,
+            "dt": self._dt,
+            "seed": self.seed,
+            "skin": self.skin,
+            "reach": self.reach,
+            "capacity": self.capacity,
+            "contacts": self.n_slots,
+            "density_scaling": self.density_scaling,
+            "safety": self.safety,
+            "rebuilds": self.diagnostics.rebuilds,
         }
         return d
 

@@ -47,7 +47,8 @@ class Structure:
         if not np.all(inside):
             bad = int(np.flatnonzero(~inside)[0])
             raise InputError(
-                f"particle {bad} at {x[bad].tolist()} lies outside the non-periodic box {list(self.box.lengths)}"
+                f"particle {bad} at {x[bad].tolist()} lies outside the non-periodic box "
+                f"{list(self.box.lengths)}"
             )
         k = np.zeros(n, dtype=np.int8) if self.kind is None else np.asarray(self.kind, dtype=np.int8)
         if k.shape != (n,):
@@ -88,5 +89,10 @@ class Structure:
 
     def copy(self) -> Structure:
         return Structure(
-            self.positions.copy(), self.radii.copy(), self.box, self.kind.copy(), self.bonds.copy(), dict(self.attrs)
+            self.positions.copy(),
+            self.radii.copy(),
+            self.box,
+            self.kind.copy(),
+            self.bonds.copy(),
+            dict(self.attrs),
         )

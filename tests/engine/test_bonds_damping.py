@@ -19,7 +19,9 @@ def _bonded_pair(device, gap, fn_b=1e-6, fs_b=1e-6, mu=0.0, offset=(0.0, 0.0, 0.
     c = np.full(3, L / 2)
     x = np.array([c - [R + gap / 2, 0, 0], c + [R + gap / 2, 0, 0]]) + np.array([np.zeros(3), offset])
     s = wg.Structure(x, R, wg.Box.cube(L, periodic=False), bonds=[[0, 1]])
-    model = ContactModel(kn=KN, ks=KS, friction=mu, damping=0.0, bond_normal_strength=fn_b, bond_shear_strength=fs_b)
+    model = ContactModel(
+        kn=KN, ks=KS, friction=mu, damping=0.0, bond_normal_strength=fn_b, bond_shear_strength=fs_b
+    )
     return Simulation(s, model, device=device, dt=1e-3 * math.sqrt(mass() / KN), graph=False)
 
 

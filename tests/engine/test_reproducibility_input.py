@@ -11,8 +11,9 @@ from warpgel.errors import CapacityError, FileFormatError, InputError
 
 from .helpers import R, random_packing
 
-MODEL = ContactModel(kn=1e3, ks=3e2, friction=0.3, damping=0.5, bond_normal_strength=1e-7,
-                     bond_shear_strength=1e-8)
+MODEL = ContactModel(
+    kn=1e3, ks=3e2, friction=0.3, damping=0.5, bond_normal_strength=1e-7, bond_shear_strength=1e-8
+)
 
 
 def _sim(device="cpu", seed=0):
@@ -77,8 +78,15 @@ def test_rejects_negative_radius():
         wg.Structure([[0.5, 0.5, 0.5]], -0.1, wg.Box.cube(1.0))
 
 
-@pytest.mark.parametrize("field,value,msg", [("kn", -1.0, "normal stiffness"), ("ks", -1.0, "shear stiffness"),
-                                             ("density", 0.0, "density"), ("damping", 1.5, "damping")])
+@pytest.mark.parametrize(
+    "field,value,msg",
+    [
+        ("kn", -1.0, "normal stiffness"),
+        ("ks", -1.0, "shear stiffness"),
+        ("density", 0.0, "density"),
+        ("damping", 1.5, "damping"),
+    ],
+)
 def test_rejects_bad_material(field, value, msg):
     s = random_packing(n=20, phi=0.1)
     with pytest.raises(InputError, match=msg):

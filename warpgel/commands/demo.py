@@ -33,8 +33,9 @@ def run(args) -> int:
     rng = np.random.default_rng(args.seed)
     L = r * (4 * np.pi * args.n / (3 * args.phi)) ** (1 / 3)
     s = wg.Structure(rng.uniform(0, L, (args.n, 3)), r, wg.Box.cube(L))
-    model = ContactModel(kn=1e3, ks=1e2, friction=0.3, damping=0.7, bond_normal_strength=1e-4,
-                         bond_shear_strength=1e-6)
+    model = ContactModel(
+        kn=1e3, ks=1e2, friction=0.3, damping=0.7, bond_normal_strength=1e-4, bond_shear_strength=1e-6
+    )
     sim = Simulation(s, model, device=args.device, seed=args.seed)
     t0 = time.perf_counter()
     series = {"step": [], "kinetic_energy": [], "strain_energy": [], "unbalanced_force_ratio": []}
@@ -50,10 +51,16 @@ def run(args) -> int:
     nb = sim.install_bonds(tolerance=0.01)
     z = sim.coordination(tolerance=0.01)
     out = hdf5.write(
-        args.output, sim.structure(), params=sim.info(), series=series,
+        args.output,
+        sim.structure(),
+        params=sim.info(),
+        series=series,
         results={"n_bonds": nb, "z": z, "steps": sim.step_count, "wall_time_s": time.perf_counter() - t0},
-        device=sim.device, seed=args.seed,
+        device=sim.device,
+        seed=args.seed,
     )
-    print(f"relaxed {sim.n} particles in {sim.step_count} steps on {sim.info()['device']}: "
-          f"unbalanced force ratio {series['unbalanced_force_ratio'][-1]:.3g}, z = {z:.2f}, {nb} bonds -> {out}")
+    print(
+        f"relaxed {sim.n} particles in {sim.step_count} steps on {sim.info()['device']}: "
+        f"unbalanced force ratio {series['unbalanced_force_ratio'][-1]:.3g}, z = {z:.2f}, {nb} bonds -> {out}"
+    )
     return 0

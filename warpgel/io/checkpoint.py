@@ -49,14 +49,27 @@ def load(path, device: str = "auto", **kw):
     structure.bonds = np.zeros((0, 2), dtype=np.int32)  # bonds come from the history table
     sc = state["scalars"]
     cm = ContactModel(
-        kn=state["kn"], ks=state["ks"], density=state["rho"], friction=model["friction"],
-        damping=model["damping"], bond_normal_strength=float(model["bond_normal_strength"]),
+        kn=state["kn"],
+        ks=state["ks"],
+        density=state["rho"],
+        friction=model["friction"],
+        damping=model["damping"],
+        bond_normal_strength=float(model["bond_normal_strength"]),
         bond_shear_strength=float(model["bond_shear_strength"]),
     )
     sim = Simulation(
-        structure, cm, device=device, dt=None, safety=1.0, skin=sc["skin"], reach=sc["reach"],
-        capacity=sc["capacity"], contacts=sc["contacts"], density_scaling=sc["density_scaling"],
-        seed=sc["seed"], **kw,
+        structure,
+        cm,
+        device=device,
+        dt=None,
+        safety=1.0,
+        skin=sc["skin"],
+        reach=sc["reach"],
+        capacity=sc["capacity"],
+        contacts=sc["contacts"],
+        density_scaling=sc["density_scaling"],
+        seed=sc["seed"],
+        **kw,
     )
     # exact positions (the Structure wrap could move a coordinate sitting exactly on L)
     sim.load_state(state)
