@@ -35,12 +35,18 @@ class Coordination(ContactMethod):
     @property
     def mean(self) -> float:
         self._check()
-        return float(self._z.mean()) if self._z.size else 0.0
+        h = self.histogram
+        return float(np.dot(np.arange(h.size), h) / h.sum()) if self._z.size else 0.0
 
     @property
     def std(self) -> float:
+        """Population standard deviation, from the histogram (independent of particle order)."""
         self._check()
-        return float(self._z.std()) if self._z.size else 0.0
+        if not self._z.size:
+            return 0.0
+        h = self.histogram
+        k = np.arange(h.size)
+        return float(np.sqrt(np.dot((k - self.mean) ** 2, h) / h.sum()))
 
     @property
     def histogram(self) -> np.ndarray:

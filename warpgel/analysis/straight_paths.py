@@ -64,6 +64,18 @@ def exponential_fit(l: np.ndarray, counts: np.ndarray):
     return float(-slope) + 0.0, float(np.exp(intercept)), float(r2)
 
 
+def mean_length(lengths, counts) -> float | None:
+    """SP_mean = sum_l l SP_l / sum_l SP_l (None without paths)."""
+    c = np.asarray(counts, dtype=np.float64)
+    s = c.sum()
+    return float((np.asarray(lengths) * c).sum() / s) if s else None
+
+
+def at_least(lengths, counts, l0: int) -> int:
+    """SP_{l >= l0} = sum of SP_l over l >= l0."""
+    return int(np.asarray(counts)[np.asarray(lengths) >= l0].sum())
+
+
 class StraightPaths(ContactMethod):
     """Straight path distribution.
 
@@ -232,13 +244,12 @@ class StraightPaths(ContactMethod):
     def mean_length(self) -> float | None:
         """SP_mean = sum l SP_l / sum SP_l (None without paths)."""
         self._check()
-        s = self._counts.sum()
-        return float((self._lengths * self._counts).sum() / s) if s else None
+        return mean_length(self._lengths, self._counts)
 
     def at_least(self, l0: int) -> int:
         """SP_{l >= l0} = sum of SP_l over l0 <= l <= l_max."""
         self._check()
-        return int(self._counts[self._lengths >= l0].sum())
+        return at_least(self._lengths, self._counts, l0)
 
     @property
     def exact(self) -> bool:
