@@ -98,7 +98,7 @@ def pair_force(
     fs = fs + vs * (Ks * mat.dt)
     fn_mag = Kn * U  # > 0 compression, < 0 tension (bonded only)
     bonded = bonded_old
-    broke = 0
+    broke = int(0)
     if bonded != 0:
         if fn_mag < wp.float64(0.0) and -fn_mag >= mat.bond_fn:
             bonded = 0
@@ -335,7 +335,7 @@ def contact_observables(
     i = wp.tid()
     e = wp.float64(0.0)
     fm = wp.float64(0.0)
-    nc = 0
+    nc = int(0)
     for s in range(partner.shape[1]):
         j = partner[i, s]
         if j >= 0:

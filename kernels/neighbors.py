@@ -28,7 +28,7 @@ def build_candidates(
     xi = x[i]
     ri = radius[i]
     cap = cand.shape[1]
-    n = 0
+    n = int(0)
     query = wp.hash_grid_query(grid, to_grid(xi, inv_cell), wp.float64(1.0))
     for j in query:
         if j != i:
