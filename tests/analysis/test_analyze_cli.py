@@ -133,12 +133,37 @@ def test_batch_mode(tmp_path, rng, capsys):
 def test_voids_are_dropped(tmp_path, rng, capsys):
     s = gel(rng)
     kind = np.zeros(s.n, dtype=np.int8)
-    kind[:5] = warpgel.VOID
+    kind[::3] = warpgel.VOID
     io.write(tmp_path / "v.h5", warpgel.Structure(s.positions, s.radii, s.box, kind))
-    rc, err = run([tmp_path / "v.h5", "--methods", "coordination", "-o", tmp_path / "r.json"], capsys)
+    args = [tmp_path / "v.h5", "--methods", "coordination,straight_paths", "-o", tmp_path / "r.json"]
+    rc, err = run([*args, "--export-paths", tmp_path / "paths"], capsys)
     assert rc == 0, err
-    meta = json.loads((tmp_path / "r.json").read_text())["meta"]
-    assert meta["n_particles"] == s.n - 5 and meta["n_total"] == s.n
+    rep = json.loads((tmp_path / "r.json").read_text())
+    assert rep["meta"]["n_particles"] == s.n - kind.astype(bool).sum() and rep["meta"]["n_total"] == s.n
+    # Exported ids are indices in the input file: structure particles only, chains of contacts.
+    ids = np.loadtxt(tmp_path / "paths" / "straight_paths_l03.txt", dtype=int, ndmin=2)
+    assert ids.shape[0] == rep["straight_paths"]["counts"]["3"] > 0
+    assert np.all(kind[ids] == 0)
+    d = s.box.minimum_image(s.positions[ids[:, 1:]] - s.positions[ids[:, :-1]])
+    assert np.all(np.linalg.norm(d, axis=-1) <= 1.01)
+
+
+def test_tracking_stacked_input(tmp_path, rng, capsys):
+    s = gel(rng)
+    frames = [s.positions + k * rng.normal(0, 0.02, s.positions.shape) for k in range(3)]
+    text.write_frames(tmp_path / "stack.txyz", frames, stacks=[0, 1, 3])
+    L = s.box.L
+    out = tmp_path / "r.json"
+    args = [tmp_path / "stack.txyz", "--methods", "coordination", "--diameter", 1, "--box", *L, "-o", out]
+    rc, err = run([*args, "--track", 0.3, "--track-memory", 1], capsys)
+    assert rc == 0, err
+    traj = np.loadtxt(tmp_path / "r_stack_trajectories.txt", ndmin=2)
+    assert traj.shape == (3 * s.n, 5)
+    assert set(traj[:, 1].astype(int)) == {0, 1, 3}
+    assert len(np.unique(traj[:, 0])) == s.n
+    rep = json.loads(out.read_text())
+    assert rep["tracking"]["n_trajectories"] == s.n
+    assert json.loads((tmp_path / "r_stack_t3.json").read_text())["meta"]["stack"] == 3
 
 
 @pytest.mark.parametrize(

@@ -17,20 +17,13 @@ from .angles import BondAngles, DihedralAngles
 from .clusters import Clusters
 from .common_neighbors import CommonNeighbors
 from .coordination import Coordination
+from .density import DensityFluctuation
 from .neighbors import Pairs, contacts, find_pairs
+from .pores import PoreSizes
 from .rdf import RDF
 from .straight_paths import StraightPaths
-
-# Pore sizes, density fluctuations, Voronoi and tracking (issue 4 part B) land separately;
-# until they do, the package still imports.
-try:
-    from .density import DensityFluctuation
-    from .pores import PoreSizes
-    from .tracking import ParticleTracker
-    from .voronoi import Voronoi
-except ModuleNotFoundError as _e:  # pragma: no cover
-    if not (_e.name or "").startswith(__name__):
-        raise
+from .tracking import ParticleTracker
+from .voronoi import Voronoi
 
 __all__ = [
     "RDF",

@@ -283,24 +283,37 @@ class StraightPaths(ContactMethod):
         ids = [v.ravel() for v in p.values() if v.size]
         return np.unique(np.concatenate(ids)) if ids else np.zeros(0, dtype=np.int32)
 
-    def export(self, directory, structure: Structure, prefix: str = "") -> list[Path]:
-        """Write ids per path (one text file per length, one path a row, tab-separated) and the
-        coordinates of all particles in any path (`<prefix>straight_path_particles.xyz`)."""
+    def export(self, directory, structure: Structure, prefix: str = "", ids=None) -> list[Path]:
+        """Write the particle ids of the paths (one tab-separated text file per length, one path
+        a row) and the coordinates of all particles in any path
+        (`<prefix>straight_path_particles.xyz`, thesis app. A.1 export options).
+
+        ids: optional (N,) map from the analysed particle index to the id to write (e.g. the
+        index in the input file when voids were dropped before the analysis).
+        """
         from ..io.atomic import atomic_path
         from ..io.text import write_xyz
 
         d = Path(directory)
         d.mkdir(parents=True, exist_ok=True)
+        idmap = np.arange(structure.n) if ids is None else np.asarray(ids, dtype=np.int64)
+        if idmap.shape != (structure.n,):
+            raise InputError(f"export: ids must map all {structure.n} analysed particles")
         written = []
-        for l, ids in self.paths.items():
+        for l, paths in self.paths.items():
             p = d / f"{prefix}straight_paths_l{l:02d}.txt"
             with atomic_path(p) as tmp:
                 np.savetxt(
-                    tmp, ids, fmt="%d", delimiter="\t", header=f"straight paths of length {l}: particle ids"
+                    tmp,
+                    idmap[paths],
+                    fmt="%d",
+                    delimiter="\t",
+                    header=f"straight paths of length {l}: particle ids",
                 )
             written.append(p)
         p = d / f"{prefix}straight_path_particles.xyz"
-        write_xyz(p, structure.positions[self.particles])
+        origin = np.asarray(structure.attrs.get("origin", np.zeros(3)), dtype=np.float64)
+        write_xyz(p, structure.positions[self.particles] + origin)  # in the input file's frame
         written.append(p)
         return written
 

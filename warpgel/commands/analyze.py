@@ -12,8 +12,13 @@ Outputs, one report per structure:
   report file of each row;
 - --plots DIR: one PNG per method (DIR/<method>.png, or DIR/<report stem>/<method>.png with
   several structures);
-- --export-paths DIR: straight path particle ids per length and the coordinates of all
-  particles in any path (with several structures, prefixed by the report stem).
+- --export-paths DIR: straight path particle ids per length (indices in the input file) and
+  the coordinates of all particles in any path (with several structures, prefixed by the
+  report stem);
+- --track D: for stacked `.txyz` input, particle tracking across the stacks (maximum
+  displacement D in particle diameters, --track-memory stacks may be skipped); trajectories
+  (particle id, stack, x, y, z; tab-separated) go to `<o stem>_<input stem>_trajectories.txt`
+  and a summary to the "tracking" entry of every stack's report.
 """
 
 from __future__ import annotations
@@ -21,6 +26,8 @@ from __future__ import annotations
 import sys
 import warnings
 from pathlib import Path
+
+import numpy as np
 
 from ..errors import FileFormatError, InputError
 
@@ -32,6 +39,8 @@ def register(sub):
         "analyze",
         help="structure analysis suite: contacts, g(r), angles, straight paths, pores, Voronoi, ...",
         description="Analyze particle structures (thesis appendix A.1) and write report.json.",
+        epilog="With several structures the first report goes to -o and the others to "
+        "<o stem>_<input stem>.json (stacks: _t<stack>); --table lists all of them.",
     )
     p.add_argument("files", nargs="+", metavar="FILE", help=".h5, .x/.y/.z, .xyz, .txyz or .extxyz")
     p.add_argument("--methods", default="all", help="all (default) or a comma-separated list of methods")
@@ -54,6 +63,14 @@ def register(sub):
     p.add_argument("--table", type=Path, default=None, help="condensed table (CSV), one row per structure")
     p.add_argument("--plots", type=Path, default=None, help="folder for one figure per method")
     p.add_argument("--export-paths", type=Path, default=None, help="folder for straight path exports")
+    p.add_argument(
+        "--track",
+        type=float,
+        default=None,
+        metavar="D",
+        help=".txyz: track particles, max displacement D [d0]",
+    )
+    p.add_argument("--track-memory", type=int, default=0, help="stacks a tracked particle may be missing (0)")
     add_common(p)
     p.set_defaults(func=run)
 
@@ -122,21 +139,28 @@ def run(args) -> int:
         device=args.device,
     )
     # Read every input first, so a bad file fails before any analysis runs.
+    if args.track is not None and not args.track > 0:
+        raise InputError(f"--track needs a positive maximum displacement, got {args.track}")
     items = []
+    stacked = []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         for f in args.files:
             path = Path(f)
             frames = _load(path, args)
             for s in frames:
-                lab = (
-                    path.stem
-                    if "stack" not in s.attrs or len(frames) == 1
-                    else f"{path.stem}_t{s.attrs['stack']}"
-                )
-                items.append((lab, s))
+                several = "stack" in s.attrs and len(frames) > 1
+                items.append((f"{path.stem}_t{s.attrs['stack']}" if several else path.stem, s))
+            if path.suffix.lower() == ".txyz":
+                stacked.append((path, frames))
     _notes(caught)
     outputs = _names(args.output, [lab for lab, _ in items])
+    tracking = {}
+    if args.track is not None:
+        for path, frames in stacked:
+            summary = _track(path, frames, args)
+            for s in frames:
+                tracking[id(s)] = summary
     rows = []
     progress = not args.no_progress and sys.stderr.isatty()
     for (lab, s), out in zip(items, outputs, strict=True):
@@ -147,6 +171,8 @@ def run(args) -> int:
             )
         _notes(caught)
         rep["meta"]["report"] = str(out)
+        if id(s) in tracking:
+            rep["tracking"] = tracking[id(s)]
         write_report(out, rep)
         row = summary_row(rep)
         row["report"] = str(out)
@@ -159,14 +185,50 @@ def run(args) -> int:
         if args.export_paths is not None and "straight_paths" in objs:
             sp = objs["straight_paths"]
             if sp.enumerated:
-                sub = s.select(s.kind == 0) if not args.all_kinds and (s.kind != 0).any() else s
-                sp.export(args.export_paths, sub, prefix=f"{out.stem}_" if multi else "")
+                drop = not args.all_kinds and (s.kind != 0).any()
+                ids = np.flatnonzero(s.kind == 0) if drop else np.arange(s.n)
+                sub = s.select(ids) if drop else s
+                sp.export(args.export_paths, sub, prefix=f"{out.stem}_" if multi else "", ids=ids)
             else:
                 print(f"warpgel: note: {lab}: too many straight paths to export", file=sys.stderr)
         print(f"{lab}: {s.n} particles -> {out}", file=sys.stderr)
     if args.table is not None:
         write_table(args.table, rows)
     return 0
+
+
+def _track(path: Path, frames: list, args) -> dict:
+    """Particle tracking over the stacks of one .txyz file; writes the trajectories file."""
+    from ..analysis.report import jsonable
+    from ..analysis.tracking import ParticleTracker
+    from ..io.atomic import atomic_path
+
+    d0 = args.diameter if args.diameter is not None else float(2.0 * np.mean(frames[0].radii))
+    tr = ParticleTracker(args.track * d0, memory=args.track_memory, box=frames[0].box)
+    # Stacked rows (stack, x, y, z): stack numbers are the frame numbers (gaps are missing frames).
+    rows = [
+        np.column_stack([np.full(s.n, s.attrs.get("stack", k)), s.positions]) for k, s in enumerate(frames)
+    ]
+    tr.compute(np.concatenate(rows))
+    traj = tr.trajectories
+    origin = np.asarray(frames[0].attrs.get("origin", np.zeros(3)), dtype=np.float64)
+    if traj.size:
+        traj[:, 2:5] += origin
+    out = args.output.with_name(f"{args.output.stem}_{path.stem}_trajectories.txt")
+    with atomic_path(out) as tmp:
+        np.savetxt(
+            tmp,
+            traj,
+            fmt=["%d", "%d", "%.17g", "%.17g", "%.17g"],
+            delimiter="\t",
+            header="particle_id\tstack\tx\ty\tz",
+        )
+    summary = jsonable(tr.report())
+    summary["trajectories_file"] = str(out)
+    print(
+        f"{path.name}: {tr.n_trajectories} trajectories over {len(frames)} stacks -> {out}", file=sys.stderr
+    )
+    return summary
 
 
 def _notes(caught) -> None:
