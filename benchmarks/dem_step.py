@@ -44,6 +44,76 @@ def device_bytes(sim: Simulation) -> int:
     return total
 
 
+def profile(sim: Simulation, device: str, reps: int = 50) -> dict:
+    """Milliseconds per call of each stage, each timed alone (synchronised)."""
+    from warpgel.engine import _kernels
+
+    contacts, integ, _, _ = _kernels()
+
+    def timed(fn):
+        fn()
+        wp.synchronize_device(device)
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            fn()
+        wp.synchronize_device(device)
+        return 1e3 * (time.perf_counter() - t0) / reps
+
+    def forces():
+        wp.launch(
+            contacts.contact_forces,
+            sim.n,
+            inputs=[
+                sim.x,
+                sim.v,
+                sim.w,
+                sim.radius,
+                sim.kn,
+                sim.ks,
+                sim.cand,
+                sim.count,
+                sim.partner,
+                sim.fs,
+                sim.bond,
+                sim.L,
+                sim.periodic,
+                sim._mat(),
+            ],
+            outputs=[sim.f, sim.t, sim.status],
+            device=device,
+        )
+
+    def integrate():
+        wp.launch(
+            integ.integrate,
+            sim.n,
+            inputs=[
+                sim.x,
+                sim.v,
+                sim.w,
+                sim.f,
+                sim.t,
+                sim.f_ext,
+                sim.inv_mass,
+                sim.inv_inertia,
+                sim.motion,
+                sim.radius,
+                sim.x_ref,
+                sim.r_ref,
+                0.7,
+                0.0,
+                0.5 * sim.skin,
+                sim.L,
+                sim.periodic,
+                sim.rebuild_flag,
+                sim.status,
+            ],
+            device=device,
+        )
+
+    return {"contact_forces": timed(forces), "integrate": timed(integrate), "rebuild": timed(sim._rebuild)}
+
+
 def bench(n: int, device: str, steps: int, chunk: int) -> dict:
     s = packing(n)
     model = ContactModel(
@@ -59,7 +129,9 @@ def bench(n: int, device: str, steps: int, chunk: int) -> dict:
     wp.synchronize_device(device)
     dt = time.perf_counter() - t0
     c = sim.contacts()
+    parts = profile(sim, device) if wp.get_device(device).is_cuda else {}
     return {
+        "kernel_ms": parts,
         "n": sim.n,
         "device": wdev.describe(device),
         "steps": steps,
@@ -84,7 +156,7 @@ def main() -> None:
     dev = wdev.resolve(args.device)
     rows = []
     for n in args.sizes:
-        steps = args.steps or (2000 if wp.get_device(dev).is_cuda else 50) * (1 if n <= 100_000 else 1)
+        steps = args.steps or 2000 if wp.get_device(dev).is_cuda else 50
         rows.append(bench(n, dev, steps, args.chunk))
         r = rows[-1]
         print(
@@ -94,6 +166,10 @@ def main() -> None:
             f"({r['steps']} steps in {r['seconds']:.2f} s, {r['rebuilds']} rebuilds) on {r['device']}",
             flush=True,
         )
+        if r["kernel_ms"]:
+            print(
+                "    ms per call: " + ", ".join(f"{k} {v:.3f}" for k, v in r["kernel_ms"].items()), flush=True
+            )
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=1)
