@@ -156,7 +156,7 @@ def main() -> None:
     dev = wdev.resolve(args.device)
     rows = []
     for n in args.sizes:
-        steps = args.steps or 2000 if wp.get_device(dev).is_cuda else 50
+        steps = args.steps or (2000 if wp.get_device(dev).is_cuda else 50)
         rows.append(bench(n, dev, steps, args.chunk))
         r = rows[-1]
         print(
