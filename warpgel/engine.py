@@ -520,6 +520,21 @@ class Simulation:
             device=self.device,
         )
 
+    def _launch_key(self) -> tuple:
+        m = self.model
+        return (
+            self._dt,
+            m.friction,
+            m.damping,
+            m.bond_normal_strength,
+            m.bond_shear_strength,
+            self.skin,
+            self.reach,
+            id(self.integrator),
+            tuple(id(t) for t in self.force_terms),
+            id(self._grid),
+        )
+
     def _graph(self, k: int):
         """CUDA graph of k steps (captured on first use; the caller warms modules up first)."""
         g = self._graphs.get(k)
@@ -542,6 +557,11 @@ class Simulation:
             raise InputError("steps must be >= 0")
         done = 0
         cuda_graph = self.use_graph and wp.get_device(self.device).is_cuda
+        key = self._launch_key()
+        if key != self._graphs.get("key"):
+            # launch parameters are baked into captured graphs: recapture after any change
+            self._graphs.clear()
+            self._graphs["key"] = key
         while done < steps:
             k = min(chunk, steps - done)
             if cuda_graph and k == chunk and self._graphs.get("warm"):
