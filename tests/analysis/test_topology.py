@@ -346,7 +346,8 @@ def jittered_fcc(rng, n_cells=15, keep=0.6, jitter=0.002):
 
 
 def test_suite_speed_8000_particles(rng):
-    """Every topology method on 8000 particles (z ~ 7) well within the 10 s suite budget."""
+    """Every topology method on 8000 particles (z ~ 7) in a fraction of the 10 s suite budget,
+    the whole suite within it (CPU)."""
     from warpgel.analysis.report import analyze
 
     s = jittered_fcc(rng, n_cells=15, keep=8000 / 13500)
@@ -359,3 +360,9 @@ def test_suite_speed_8000_particles(rng):
     assert rep["coordination"]["mean"] > 5
     assert rep["straight_paths"]["counts"]["5"] > 0
     assert elapsed < 5.0, rep["meta"]["timings_s"]
+    # The whole suite, part B's methods with their defaults (1e6 pore probes) included.
+    t = time.perf_counter()
+    rep = analyze(s, "all")
+    elapsed = time.perf_counter() - t
+    assert {"pore_sizes", "density_fluctuation", "voronoi"} <= set(rep)
+    assert elapsed < 10.0, rep["meta"]["timings_s"]
