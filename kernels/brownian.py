@@ -1,0 +1,207 @@
+"""Brownian dynamics kernels: DLVO pair force, irreversible bonding, overdamped Langevin step.
+
+All gather-form (thread i writes only particle i and history row i), float64 state.
+
+DLVO force along the centre line of two equal spheres (positive = repulsive), the same
+formulas as warpgel/dlvo.py:
+
+    F_vdw(r) = -A_H d0^6 / (6 r^3 (r^2 - d0^2)^2)     for r >= r_cap = d0 + min_gap
+             = F_vdw(r_cap)                          below (regularised, constant attraction)
+    F_el(r)  = kappa V_el(d0) exp(-kappa (r - d0))
+
+Bonding: an unbonded pair whose surface gap falls below `bond_gap` has reached the primary
+minimum and becomes an engine contact bond (partner/bond slots of both mirror rows, each set by
+its own thread from identical canonical (min id, max id) arithmetic). Bonded pairs feel only the
+engine's bond spring (their DLVO force is skipped).
+
+Noise: counter-based, state = rand_init(int32(rand_init(seed, step_i)), i) with step_i a per-
+particle step counter advanced by the integrator (all entries equal the global BD step), so the
+draws depend on (seed, step, particle) only, never on thread scheduling or launch chunking.
+"""
+
+import warp as wp
+
+from .contacts import find_slot
+from .space import min_image, wrap
+
+
+@wp.struct
+class DLVOParams:
+    """DLVO and bonding parameters of one stage (SI)."""
+
+    hamaker: wp.float64  # A_H [J]
+    d0: wp.float64  # particle diameter [m]
+    el: wp.float64  # V_el at contact [J]
+    kappa: wp.float64  # inverse Debye length [1/m]
+    r_cap: wp.float64  # d0 + min_gap [m]: vdW capped below
+    f_cap: wp.float64  # F_vdw(r_cap) [N] (< 0)
+    r_cut: wp.float64  # centre-distance cutoff [m]
+    bond_gap: wp.float64  # surface gap below which a pair bonds [m]
+    bonding: wp.int32  # 1: bond pairs reaching the primary minimum
+
+
+@wp.func
+def vdw_force(r: wp.float64, d0: wp.float64, a: wp.float64) -> wp.float64:
+    s = (r - d0) * (r + d0)
+    d3 = d0 * d0 * d0
+    return -a * d3 * d3 / (wp.float64(6.0) * r * r * r * s * s)
+
+
+@wp.func
+def dlvo_force(r: wp.float64, p: DLVOParams) -> wp.float64:
+    """Regularised DLVO force [N] at centre distance r (positive = repulsive)."""
+    fv = wp.float64(0.0)
+    if p.hamaker > wp.float64(0.0):
+        if r < p.r_cap:
+            fv = p.f_cap
+        else:
+            fv = vdw_force(r, p.d0, p.hamaker)
+    fe = p.kappa * p.el * wp.exp(-p.kappa * (r - p.d0))
+    return fv + fe
+
+
+@wp.kernel
+def eval_dlvo_force(
+    r: wp.array(dtype=wp.float64), params: wp.array(dtype=DLVOParams), out: wp.array(dtype=wp.float64)
+):
+    """Tabulate dlvo_force (tests: the Warp function equals the numpy one)."""
+    i = wp.tid()
+    out[i] = dlvo_force(r[i], params[0])
+
+
+@wp.kernel
+def dlvo_forces(
+    x: wp.array(dtype=wp.vec3d),
+    radius: wp.array(dtype=wp.float64),
+    cand: wp.array2d(dtype=wp.int32),
+    count: wp.array(dtype=wp.int32),
+    partner: wp.array2d(dtype=wp.int32),
+    fs_hist: wp.array2d(dtype=wp.vec3d),
+    bond: wp.array2d(dtype=wp.int8),
+    L: wp.vec3d,
+    periodic: wp.vec3i,
+    params: wp.array(dtype=DLVOParams),
+    f: wp.array(dtype=wp.vec3d),
+    status: wp.array(dtype=wp.int32),
+):
+    """Add the DLVO force of unbonded candidates to f[i]; bond pairs reaching the primary minimum."""
+    i = wp.tid()
+    p = params[0]
+    zero = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(0.0))
+    fi = zero
+    for k in range(count[i]):
+        j = cand[i, k]
+        a = wp.min(i, j)
+        b = wp.max(i, j)
+        d = min_image(x[b] - x[a], L, periodic)
+        r = wp.length(d)
+        if r < p.r_cut and r > wp.float64(0.0):
+            s = find_slot(partner, i, j)
+            bonded = int(0)
+            if s >= 0:
+                if bond[i, s] != wp.int8(0):
+                    bonded = 1
+            if bonded == 0:
+                if p.bonding != 0 and r - (radius[a] + radius[b]) < p.bond_gap:
+                    if s < 0:
+                        s = find_slot(partner, i, -1)
+                        if s < 0:
+                            wp.atomic_max(status, 2, i + 1)
+                            continue
+                        partner[i, s] = j
+                        fs_hist[i, s] = zero
+                    bond[i, s] = wp.int8(1)
+                else:
+                    F = dlvo_force(r, p)
+                    n = d / r  # from a towards b
+                    if i == a:
+                        fi = fi - n * F
+                    else:
+                        fi = fi + n * F
+    f[i] = f[i] + fi
+
+
+@wp.kernel
+def bd_integrate(
+    x: wp.array(dtype=wp.vec3d),
+    v: wp.array(dtype=wp.vec3d),
+    w: wp.array(dtype=wp.vec3d),
+    f: wp.array(dtype=wp.vec3d),
+    t: wp.array(dtype=wp.vec3d),
+    f_ext: wp.array(dtype=wp.vec3d),
+    radius: wp.array(dtype=wp.float64),
+    motion: wp.array(dtype=wp.int8),
+    x_ref: wp.array(dtype=wp.vec3d),
+    r_ref: wp.array(dtype=wp.float64),
+    counter: wp.array(dtype=wp.int32),
+    seed: wp.int32,
+    kT: wp.float64,
+    eta: wp.float64,
+    dt: wp.float64,
+    rotation: wp.int32,
+    noise: wp.float64,
+    half_skin: wp.float64,
+    L: wp.vec3d,
+    periodic: wp.vec3i,
+    rebuild: wp.array(dtype=wp.int32),
+    status: wp.array(dtype=wp.int32),
+):
+    """Euler-Maruyama step of dx = F/(6 pi eta a) dt + sqrt(2 D dt) xi, D = kT/(6 pi eta a).
+
+    v (and w) are set to the step's displacement (rotation) over dt, which the engine's shear
+    springs integrate. rotation != 0 also integrates spins: w = T/(8 pi eta a^3) + noise.
+    noise scales the Brownian term (1 = physical, 0 = deterministic drift only).
+    """
+    i = wp.tid()
+    step = counter[i]
+    counter[i] = step + 1
+    state = wp.rand_init(wp.int32(wp.rand_init(seed, step)), i)
+    a = radius[i]
+    pi = wp.float64(3.141592653589793)
+    dx = v[i] * dt
+    if motion[i] == wp.int8(0):
+        gamma = wp.float64(6.0) * pi * eta * a
+        amp = noise * wp.sqrt(wp.float64(2.0) * kT * dt / gamma)
+        xi = wp.vec3d(wp.float64(wp.randn(state)), wp.float64(wp.randn(state)), wp.float64(wp.randn(state)))
+        dx = (f[i] + f_ext[i]) * (dt / gamma) + xi * amp
+        v[i] = dx / dt
+        if rotation != 0:
+            gr = wp.float64(8.0) * pi * eta * a * a * a
+            ar = noise * wp.sqrt(wp.float64(2.0) * kT * dt / gr)
+            xr = wp.vec3d(
+                wp.float64(wp.randn(state)), wp.float64(wp.randn(state)), wp.float64(wp.randn(state))
+            )
+            w[i] = t[i] / gr + xr * (ar / dt)
+    xn = x[i] + dx
+    if not (wp.isfinite(xn) and wp.isfinite(dx)):
+        wp.atomic_max(status, 3, i + 1)
+    for k in range(3):
+        if periodic[k] == 0 and (xn[k] < wp.float64(0.0) or xn[k] > L[k]):
+            wp.atomic_max(status, 4, i + 1)
+    xn = wrap(xn, L, periodic)
+    x[i] = xn
+    moved = wp.length(min_image(xn - x_ref[i], L, periodic)) + wp.max(radius[i] - r_ref[i], wp.float64(0.0))
+    if moved > half_skin:
+        rebuild[0] = 1
+
+
+@wp.kernel
+def pair_gaps(
+    x: wp.array(dtype=wp.vec3d),
+    radius: wp.array(dtype=wp.float64),
+    partner: wp.array2d(dtype=wp.int32),
+    bond: wp.array2d(dtype=wp.int8),
+    L: wp.vec3d,
+    periodic: wp.vec3i,
+    gap: wp.array2d(dtype=wp.float64),
+):
+    """Surface gap [m] (negative = interpenetration) of every bonded history slot (else +inf)."""
+    i = wp.tid()
+    for s in range(partner.shape[1]):
+        j = partner[i, s]
+        g = wp.float64(1e300)
+        if j >= 0 and bond[i, s] != wp.int8(0):
+            a = wp.min(i, j)
+            b = wp.max(i, j)
+            g = wp.length(min_image(x[b] - x[a], L, periodic)) - radius[a] - radius[b]
+        gap[i, s] = g
