@@ -35,6 +35,12 @@ def _kernels():
     return contacts, integrate, neighbors, stress
 
 
+def _hook_key(hook):
+    """A hook's launch parameters (its optional ``launch_key()``): graphs are recaptured when it changes."""
+    f = getattr(hook, "launch_key", None)
+    return f() if callable(f) else None
+
+
 def _per_particle(value, kind: np.ndarray, name: str) -> np.ndarray:
     """Scalar, {kind: value} dict or (N,) array -> (N,) float64, validated."""
     n = kind.shape[0]
@@ -531,7 +537,8 @@ class Simulation:
             self.skin,
             self.reach,
             id(self.integrator),
-            tuple(id(t) for t in self.force_terms),
+            _hook_key(self.integrator),
+            tuple((id(t), _hook_key(t)) for t in self.force_terms),
             id(self._grid),
         )
 
