@@ -220,6 +220,20 @@ def simulation(
     )
 
 
+def rebuild_skin(diffusion: float, dt: float, n: int, *, steps: int = 250, minimum: float = 0.0) -> float:
+    """Neighbour skin [m] such that candidate rebuilds come about every `steps` steps.
+
+    The engine rebuilds when any particle moved more than skin / 2 since the last rebuild.
+    Over k free Brownian steps the largest of N displacements is about
+    c_N sqrt(2 D k dt), with c_N the (1 - 1/N) quantile of a chi distribution with three
+    degrees of freedom; skin = 2 c_N sqrt(2 D steps dt), at least `minimum`.
+    """
+    from scipy.stats import chi
+
+    c = float(chi.isf(1.0 / max(int(n), 2), 3))
+    return max(float(minimum), 2.0 * c * math.sqrt(2.0 * diffusion * steps * dt))
+
+
 def _params(model: DLVO, r_cut: float, bond_gap: float, bonding: bool):
     bk = _kernels()
     p = bk.DLVOParams()
@@ -291,6 +305,10 @@ class DLVOForce:
         if bonding is not None:
             self.bonding = bool(bonding)
         self.params.assign([_params(self.model, self.r_cut, self.bond_gap, self.bonding)])
+
+    def launch_key(self) -> tuple:
+        """No launch scalars: every parameter lives in the device array ``params``."""
+        return ()
 
     def apply(self, sim) -> None:
         bk = _kernels()
@@ -368,7 +386,7 @@ class BrownianIntegrator:
             raise InputError(f"noise scale must be finite and >= 0, got {noise}")
         self.temperature = float(temperature)
         self.viscosity = float(viscosity)
-        self.seed = int(sim.seed if seed is None else seed) % (2**31 - 1)
+        self.seed = int(sim.seed if seed is None else seed) % (2**31 - 1)  # a Warp int32 seed
         self.rotation = bool(np.any(sim.ks.numpy() > 0)) if rotation is None else bool(rotation)
         self.noise = float(noise)
         self.counter = wp.zeros(sim.n, dtype=wp.int32, device=sim.device)
@@ -388,6 +406,14 @@ class BrownianIntegrator:
 
     def diffusion(self, radius: float) -> float:
         return diffusion_coefficient(radius, self.temperature, self.viscosity)
+
+    def launch_key(self) -> tuple:
+        """Scalars passed to the kernel launch (baked into captured CUDA graphs).
+
+        The engine recaptures its graphs when this changes, so the attributes may be changed
+        between ``sim.run`` calls (dt and skin are in the engine's own key).
+        """
+        return (self.seed, float(self.kT), self.viscosity, self.rotation, self.noise)
 
     def apply(self, sim) -> None:
         bk = _kernels()

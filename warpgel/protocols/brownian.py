@@ -12,28 +12,48 @@ Stages (``BrownianCoagulation.run``):
    Pairs reaching the primary minimum bond irreversibly; pairs in the secondary minimum stay
    free to rearrange.
 3. Coagulation runs until the largest cluster percolates along every periodic axis and at most
-   `unbonded_tolerance` of the particles lie outside it, or until `max_time`.
+   `unbonded_tolerance` of the particles lie outside it, or until `max_time` / `max_steps`.
 
 The result is written with warpgel.io.hdf5.write (DESIGN.md layout): /structure (positions,
 radii, kind, bonds, cluster_id), /series (time, bonded_fraction, bonds_per_particle,
 coordination, largest_cluster, ...), /snapshots/suspension (the stable suspension),
 /results (scalars), /params (every parameter).
+
+Stepping: every engine call runs a whole number of `chunk` steps, so on CUDA each chunk is one
+captured graph replay and the host only synchronises once per chunk (error flags) and once per
+check (clusters, series, stopping rule). With `checkpoint` set, the coagulation stage writes a
+resumable checkpoint every `checkpoint_interval` seconds of simulated time;
+``BrownianCoagulation.resume(path)`` continues it bit for bit on the same device type.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import time as _time
 from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
 
 import numpy as np
 
 from ..box import Box
-from ..dlvo import DLVO
-from ..errors import InputError
+from ..dlvo import DLVO, kappa_from_ionic_strength
+from ..errors import FileFormatError, InputError
 from ..structure import Structure
 
 PATHS = ("dpH", "dI")
+SERIES = (
+    "time",
+    "step",
+    "bonded_fraction",
+    "bonds_per_particle",
+    "coordination",
+    "largest_cluster",
+    "n_clusters",
+    "percolating",
+    "surface_potential",
+    "kappa",
+)
 
 
 # ---------------------------------------------------------------------- placement and clusters
@@ -88,9 +108,11 @@ def clusters(n: int, bonds: np.ndarray, positions: np.ndarray | None = None, box
     """Connected clusters of the bond graph.
 
     Returns (labels (N,) int, sizes (n_clusters,) int, wraps (3,) bool): clusters are numbered by
-    decreasing size (0 = largest); wraps tells along which periodic axes the largest cluster is
-    connected to its own periodic image (percolation), computed from the bond winding numbers
-    of its spanning tree when positions and box are given.
+    decreasing size (0 = largest; ties by lowest particle id); wraps tells along which periodic
+    axes the largest cluster is connected to its own periodic image (percolation). A spanning
+    tree of the cluster is unwrapped (minimum-image bond vectors summed from the root, by
+    vectorised pointer jumping); a bond whose unwrapped vector differs from its minimum image
+    closes a loop through the boundary, i.e. the cluster winds around that axis.
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import breadth_first_order, connected_components
@@ -110,11 +132,21 @@ def clusters(n: int, bonds: np.ndarray, positions: np.ndarray | None = None, box
     x = np.asarray(positions, dtype=np.float64)
     root = int(np.flatnonzero(labels == 0)[0])
     nodes, pred = breadth_first_order(g + g.T, root, directed=False, return_predecessors=True)
+    # offset of every tree node from the root, by pointer jumping (log2(depth) sweeps)
+    p = pred.copy()
+    p[root] = root
+    off = np.zeros_like(x)
+    off[nodes[1:]] = box.minimum_image(x[nodes[1:]] - x[p[nodes[1:]]])
+    idx = np.full(n, -1, dtype=np.int64)
+    idx[nodes] = np.arange(len(nodes))
+    hop = idx[p[nodes]]  # pointer to the parent's position in the node list (root: 0 -> itself)
+    o = off[nodes]  # offset of the node from the node `hop` points at; o[0] = 0
+    while np.any(hop != 0):
+        o = o + o[hop]
+        hop = hop[hop]
     u = x.copy()
-    for k in nodes[1:]:
-        p = pred[k]
-        u[k] = u[p] + box.minimum_image(x[k] - x[p])
-    inc = b[(labels[b[:, 0]] == 0)]
+    u[nodes] = x[root] + o
+    inc = b[labels[b[:, 0]] == 0]
     if len(inc):
         dv = box.minimum_image(x[inc[:, 1]] - x[inc[:, 0]])
         wind = np.round((u[inc[:, 1]] - u[inc[:, 0]] - dv) / box.L)
@@ -134,9 +166,11 @@ def interpenetration(gaps: np.ndarray, diameter: float) -> dict:
     }
 
 
-# ---------------------------------------------------------------------- protocol
+# ---------------------------------------------------------------------- result
 @dataclass
 class CoagulationResult:
+    """Final structure (with bonds), cluster ids, series, scalar results and parameters."""
+
     structure: Structure
     cluster_id: np.ndarray
     series: dict
@@ -147,6 +181,7 @@ class CoagulationResult:
     seed: int
 
     def write(self, path):
+        """Write the run file (DESIGN.md layout) atomically; returns the path."""
         from ..io import hdf5
 
         return hdf5.write(
@@ -161,25 +196,37 @@ class CoagulationResult:
             seed=self.seed,
         )
 
+    def suspension_structure(self) -> Structure:
+        """The stable suspension (stage 1) as a Structure."""
+        s = self.structure
+        return Structure(self.suspension, s.radii, s.box, s.kind)
 
+
+# ---------------------------------------------------------------------- protocol
 @dataclass
 class BrownianCoagulation:
     """Brownian coagulation protocol (SI units; see module docstring for the stages).
 
-    psi0 [V] final surface potential; kappa [1/m] final inverse Debye length; path "dpH"
-    (Psi: psi_initial -> psi0 at fixed kappa) or "dI" (kappa: kappa_initial -> kappa at fixed
+    psi0 [V] final surface potential; kappa [1/m] final inverse Debye length (or
+    ionic_strength [mol/l], eq. 3.3, which then replaces kappa); path "dpH" (Psi: psi_initial
+    -> psi0 at fixed kappa) or "dI" (kappa: kappa_initial (default kappa/3) -> kappa at fixed
     psi0). ramp_time [s]: 0 = step change, else a linear ramp over that time; schedule: an
     explicit piecewise-linear [(t [s], value), ...] of Psi [V] (dpH) or kappa [1/m] (dI) from
     the start of the destabilisation (overrides ramp_time). dt: None = the largest time step
-    that resolves every potential of the run (warpgel.brownian.time_step); a given dt is
-    checked. max_time caps the destabilisation stage [s]; check_interval [s] sets how often
-    clusters are analysed and series recorded.
+    that resolves every potential of the run (warpgel.brownian.time_step, RMS step and drift
+    <= resolution / kappa); a given dt is checked. max_time [s] (and max_steps) cap the
+    coagulation stage; check_interval [s]: how often clusters are analysed, series recorded
+    and the stopping rule tested. skin: neighbour skin [m] (None: sized from the RMS step so
+    that rebuilds come about every `rebuild_steps` steps, at least 0.1 d0). chunk: steps per
+    engine call (one CUDA graph). checkpoint: path of a resumable checkpoint written every
+    checkpoint_interval [s] of coagulation time (0: at every check).
     """
 
     n: int = 8000
     phi: float = 0.4
     psi0: float = 15e-3
     kappa: float = 1e8
+    ionic_strength: float | None = None
     path: str = "dpH"
     psi_initial: float = 30e-3
     kappa_initial: float | None = None
@@ -202,21 +249,37 @@ class BrownianCoagulation:
     bond_stiffness_factor: float = 1.0 / 16.0
     bond_shear_stiffness: float = 0.0
     skin: float | None = None
+    rebuild_steps: int = 250
     capacity: int = 64
     contacts: int = 20
+    chunk: int = 256
     coordination_tolerance: float = 0.01
+    checkpoint: str | None = None
+    checkpoint_interval: float = 0.0
     seed: int = 0
     device: str = "auto"
     extra: dict = field(default_factory=dict)
 
+    def __post_init__(self):
+        if self.ionic_strength is not None:
+            self.kappa = kappa_from_ionic_strength(
+                self.ionic_strength, self.epsilon_r, self.temperature, self.valency
+            )
+
     # ------------------------------------------------------------------ validation
     @classmethod
     def from_dict(cls, d: dict) -> BrownianCoagulation:
+        """From a flat dict (TOML table) of field names; unknown keys raise InputError."""
         names = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - names)
         if unknown:
             raise InputError(f"unknown Brownian coagulation parameter(s): {', '.join(unknown)}")
-        return cls(**d)
+        try:
+            return cls(**d)
+        except InputError:
+            raise
+        except (TypeError, ValueError) as e:
+            raise InputError(f"bad Brownian coagulation parameter: {e}") from None
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -224,6 +287,15 @@ class BrownianCoagulation:
         return d
 
     def validate(self) -> None:
+        def number(name, v):
+            if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
+                raise InputError(f"{name} must be a number, got {v!r}")
+
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in ("path", "schedule", "checkpoint", "device", "extra") or v is None:
+                continue
+            number(f.name, v)
         if not (isinstance(self.n, int | np.integer) and self.n >= 2):
             raise InputError(f"number of particles must be an integer >= 2, got {self.n}")
         if not (0 < self.phi <= 0.55):
@@ -242,6 +314,7 @@ class BrownianCoagulation:
             "epsilon_r",
             "max_time",
             "check_interval",
+            "resolution",
         ):
             v = getattr(self, name)
             if not (v is not None and math.isfinite(v) and v > 0):
@@ -252,14 +325,21 @@ class BrownianCoagulation:
             raise InputError(f"kappa_initial must be finite and > 0, got {self.kappa_initial}")
         if not (self.hamaker >= 0 and math.isfinite(self.hamaker)):
             raise InputError(f"Hamaker constant must be finite and >= 0 J, got {self.hamaker}")
-        if not (self.equilibration_time >= 0 and self.ramp_time >= 0):
-            raise InputError("equilibration_time and ramp_time must be >= 0 s")
+        if not (self.equilibration_time >= 0 and self.ramp_time >= 0 and self.checkpoint_interval >= 0):
+            raise InputError("equilibration_time, ramp_time and checkpoint_interval must be >= 0 s")
         if not (0 <= self.unbonded_tolerance < 1):
             raise InputError(f"unbonded_tolerance must be in [0, 1), got {self.unbonded_tolerance}")
         if not (0 < self.bond_stiffness_factor <= 0.25):
             raise InputError(
                 f"bond_stiffness_factor (K dt / gamma) must be in (0, 0.25], got {self.bond_stiffness_factor}"
             )
+        if self.max_steps is not None and not (int(self.max_steps) >= 0):
+            raise InputError(f"max_steps must be >= 0, got {self.max_steps}")
+        for name in ("chunk", "rebuild_steps", "capacity", "contacts"):
+            if int(getattr(self, name)) < 1:
+                raise InputError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.skin is not None and not (math.isfinite(self.skin) and self.skin > 0):
+            raise InputError(f"skin must be finite and > 0 m, got {self.skin}")
         if self.path == "dpH" and self.psi_initial <= self.psi0 and self.schedule is None:
             raise InputError(f"dpH path: psi_initial ({self.psi_initial}) must exceed psi0 ({self.psi0})")
         if self.path == "dI":
@@ -293,7 +373,10 @@ class BrownianCoagulation:
     def schedule_points(self) -> list[tuple[float, float]]:
         """Piecewise-linear schedule [(t, value)] of Psi [V] (dpH) or kappa [1/m] (dI)."""
         if self.schedule is not None:
-            pts = [(float(t), float(v)) for t, v in self.schedule]
+            try:
+                pts = [(float(t), float(v)) for t, v in self.schedule]
+            except (TypeError, ValueError):
+                raise InputError("schedule must be a list of (t [s], value) pairs") from None
             if not pts or any(b[0] < a[0] for a, b in zip(pts, pts[1:], strict=False)) or pts[0][0] < 0:
                 raise InputError("schedule must be a non-empty list of (t, value) with non-decreasing t >= 0")
             for _, v in pts:
@@ -336,7 +419,10 @@ class BrownianCoagulation:
         return [self.model_at(t) for t in ts]
 
     def plan(self) -> dict:
-        """Time steps, potentials and cutoffs of the run, without running (validates everything)."""
+        """Time steps, potentials, cutoffs and step counts of the run, without running.
+
+        Validates everything (raises InputError with the reason).
+        """
         from .. import brownian as bd
 
         self.validate()
@@ -355,19 +441,30 @@ class BrownianCoagulation:
         dt1 = min(ts1.dt, ts2.dt)
         r_cut = max([m.cutoff() for m in models] + [sus.cutoff()])
         final = models[-1]
+        chunk = int(self.chunk)
+        skin = (
+            bd.rebuild_skin(
+                ts1.diffusion, ts2.dt, self.n, steps=self.rebuild_steps, minimum=0.1 * self.diameter
+            )
+            if self.skin is None
+            else float(self.skin)
+        )
+        check = max(chunk, int(round(self.check_interval / ts2.dt / chunk)) * chunk)
+        max_steps = int(math.ceil(self.max_time / ts2.dt)) if self.max_steps is None else int(self.max_steps)
         return {
             "dt_suspension": dt1,
             "dt": ts2.dt,
             "time_step": ts2.to_dict(),
             "time_step_suspension": ts1.to_dict(),
             "r_cut": r_cut,
+            "skin": skin,
+            "chunk": chunk,
+            "check_steps": check,
             "final_potential": final.summary(),
             "suspension_potential": sus.summary(),
             "bond_stiffness": bd.bond_stiffness(ts2.dt, a, self.viscosity, self.bond_stiffness_factor),
-            "equilibration_steps": int(math.ceil(self.equilibration_time / dt1)),
-            "max_steps": int(math.ceil(self.max_time / ts2.dt))
-            if self.max_steps is None
-            else int(self.max_steps),
+            "equilibration_steps": int(math.ceil(self.equilibration_time / dt1 / chunk)) * chunk,
+            "max_steps": max_steps,
             "describe": ts2.describe(),
         }
 
@@ -377,19 +474,17 @@ class BrownianCoagulation:
         from .. import brownian as bd
 
         plan = self.plan()
-        s = (
-            structure
-            if structure is not None
-            else random_suspension(self.n, self.phi, self.diameter, self.seed)
-        )
-        k = plan["bond_stiffness"]
+        if structure is not None:
+            s = structure
+        else:
+            s = random_suspension(self.n, self.phi, self.diameter, self.seed)
         sim = bd.simulation(
             s,
             dt=max(plan["dt"], plan["dt_suspension"]),
-            bond_k=k,
+            bond_k=plan["bond_stiffness"],
             bond_shear_k=self.bond_shear_stiffness,
             reach=plan["r_cut"] - self.diameter,
-            skin=0.1 * self.diameter if self.skin is None else self.skin,
+            skin=plan["skin"],
             capacity=self.capacity,
             contacts=self.contacts,
             device=self.device,
@@ -405,107 +500,123 @@ class BrownianCoagulation:
         return sim, force, integ, plan
 
     def run(self, *, progress: bool = False, structure: Structure | None = None) -> CoagulationResult:
-        from .. import brownian as bd
-        from .. import device as _device
-
+        """Run all stages; returns a CoagulationResult (``.write(path)`` stores it)."""
         wall0 = _time.perf_counter()
         sim, force, integ, plan = self.build(structure)
-        d = self.diameter
         # ---- stage 1: stable suspension
         n_eq = plan["equilibration_steps"]
+        chunk = plan["chunk"]
         bar = _bar(progress, n_eq, "suspension")
         done = 0
         while done < n_eq:
-            k = min(4096, n_eq - done)
-            sim.run(k)
+            k = min(16 * chunk, n_eq - done)
+            sim.run(k, chunk=chunk)
             done += k
             if bar is not None:
                 bar.update(k)
         if bar is not None:
             bar.close()
-        suspension = sim.positions
-        wall_eq = _time.perf_counter() - wall0
-        # ---- stage 2: destabilisation and coagulation
-        sim.dt = plan["dt"]
-        dt = sim.dt
-        t0_steps = sim.step_count
-        varying = len(self.schedule_points()) > 1
-        update_every = 64
-        check_every = max(update_every, int(round(self.check_interval / dt / update_every)) * update_every)
-        max_steps = plan["max_steps"]
-        force.set(self.model_at(0.0), bonding=self.hamaker > 0)
-        series = {
-            k: []
-            for k in (
-                "time",
-                "step",
-                "bonded_fraction",
-                "bonds_per_particle",
-                "coordination",
-                "largest_cluster",
-                "n_clusters",
-                "percolating",
-                "surface_potential",
-                "kappa",
-            )
+        state = {
+            "suspension": sim.positions,
+            "wall_equilibration": _time.perf_counter() - wall0,
+            "steps": 0,
+            "series": {k: [] for k in SERIES},
+            "t_percolation": math.nan,
+            "wall_before": 0.0,
         }
+        # ---- stage 2
+        sim.dt = plan["dt"]
+        force.set(self.model_at(0.0), bonding=self.hamaker > 0)
+        return self._coagulate(sim, force, integ, plan, state, progress, wall0)
 
-        def record(t):
-            bonds = sim.bonds()
-            lab, sizes, wraps = clusters(sim.n, bonds, sim.positions, sim.box)
-            deg = np.bincount(bonds.ravel(), minlength=sim.n)
-            m = force.model
-            series["time"].append(t)
-            series["step"].append(sim.step_count - t0_steps)
-            series["bonded_fraction"].append(float(np.mean(deg > 0)))
-            series["bonds_per_particle"].append(2.0 * len(bonds) / sim.n)
-            series["coordination"].append(sim.coordination(self.coordination_tolerance))
-            series["largest_cluster"].append(int(sizes[0]))
-            series["n_clusters"].append(int(len(sizes)))
-            perc = bool(np.all(wraps[np.array(sim.box.periodic)]))
-            series["percolating"].append(int(perc))
-            series["surface_potential"].append(m.surface_potential)
-            series["kappa"].append(m.kappa)
-            outside = (sim.n - int(sizes[0])) / sim.n
-            return perc and outside <= self.unbonded_tolerance, lab, sizes, wraps
+    def _record(self, sim, force, state, steps):
+        series = state["series"]
+        bonds = sim.bonds()
+        lab, sizes, wraps = clusters(sim.n, bonds, sim.positions, sim.box)
+        deg = np.bincount(bonds.ravel(), minlength=sim.n)
+        m = force.model
+        t = steps * sim.dt
+        series["time"].append(t)
+        series["step"].append(steps)
+        series["bonded_fraction"].append(float(np.mean(deg > 0)))
+        series["bonds_per_particle"].append(2.0 * len(bonds) / sim.n)
+        series["coordination"].append(sim.coordination(self.coordination_tolerance))
+        series["largest_cluster"].append(int(sizes[0]))
+        series["n_clusters"].append(int(len(sizes)))
+        periodic = np.array(sim.box.periodic)
+        perc = bool(np.any(periodic) and np.all(wraps[periodic]))
+        series["percolating"].append(int(perc))
+        series["surface_potential"].append(m.surface_potential)
+        series["kappa"].append(m.kappa)
+        if perc and not math.isfinite(state["t_percolation"]):
+            state["t_percolation"] = t
+        outside = (sim.n - int(sizes[0])) / sim.n
+        return perc and outside <= self.unbonded_tolerance, lab, sizes, wraps
 
-        converged, lab, sizes, wraps = record(0.0)
-        bar = _bar(progress, max_steps, f"coagulation psi0={self.psi0 * 1e3:g} mV")
-        steps = 0
+    def _coagulate(self, sim, force, integ, plan, state, progress, wall0) -> CoagulationResult:
+        from .. import brownian as bd
+        from .. import device as _device
+
+        d = self.diameter
+        dt = sim.dt
+        chunk = plan["chunk"]
+        varying = len(self.schedule_points()) > 1
+        check_every = plan["check_steps"]
+        max_steps = plan["max_steps"]
+        steps = state["steps"]
+        ckpt_every = max(check_every, int(round(self.checkpoint_interval / dt / check_every)) * check_every)
+        next_ckpt = (steps // ckpt_every + 1) * ckpt_every
+        if steps == 0:
+            converged, lab, sizes, wraps = self._record(sim, force, state, 0)
+        else:
+            converged, lab, sizes, wraps = False, None, None, None
+        bar = _bar(progress, max_steps, f"coagulation psi0={self.psi0 * 1e3:g} mV", initial=steps)
         wall_c0 = _time.perf_counter()
         while not converged and steps < max_steps:
             k_check = min(check_every, max_steps - steps)
             left = k_check
             while left > 0:
-                k = min(update_every, left) if varying else left
+                k = min(chunk, left) if varying else left
                 if varying:
                     force.set(self.model_at(steps * dt))
-                sim.run(k)
+                sim.run(k, chunk=chunk)
                 steps += k
                 left -= k
+            converged, lab, sizes, wraps = self._record(sim, force, state, steps)
             if bar is not None:
                 bar.update(k_check)
                 bar.set_postfix(
-                    largest=f"{series['largest_cluster'][-1] / sim.n:.4f}",
-                    z=f"{series['bonds_per_particle'][-1]:.2f}",
+                    largest=f"{sizes[0] / sim.n:.4f}",
+                    bonds=f"{state['series']['bonds_per_particle'][-1]:.2f}",
                     refresh=False,
                 )
-            converged, lab, sizes, wraps = record(steps * dt)
+            if self.checkpoint and not converged and steps < max_steps and steps >= next_ckpt:
+                next_ckpt = (steps // ckpt_every + 1) * ckpt_every
+                state["steps"] = steps
+                state["wall_before"] += _time.perf_counter() - wall_c0
+                wall_c0 = _time.perf_counter()
+                self.save_checkpoint(self.checkpoint, sim, integ, state)
         if bar is not None:
             bar.close()
-        wall_c = _time.perf_counter() - wall_c0
+        if lab is None:  # resumed at the cap: nothing ran
+            converged, lab, sizes, wraps = self._record(sim, force, state, steps)
+        wall_c = state["wall_before"] + _time.perf_counter() - wall_c0
         bonds = sim.bonds()
         gaps = bd.bond_gaps(sim)
-        final = self.model_at(steps * dt)
+        final = force.model
         ext = final.extrema()
+        series = state["series"]
         results = {
             "converged": int(converged),
             "coagulation_time": steps * dt,
             "coagulation_steps": steps,
-            "equilibration_steps": n_eq,
+            "percolation_time": state["t_percolation"],
+            "equilibration_steps": plan["equilibration_steps"],
             "dt": dt,
             "dt_suspension": plan["dt_suspension"],
+            "rms_step_d0": plan["time_step"]["rms_step"] / d,
             "bond_stiffness": plan["bond_stiffness"],
+            "skin_d0": plan["skin"] / d,
             "n_bonds": len(bonds),
             "bonds_per_particle": 2.0 * len(bonds) / sim.n,
             "z": sim.coordination(self.coordination_tolerance),
@@ -517,10 +628,15 @@ class BrownianCoagulation:
             "barrier_kT": ext.barrier,
             "secondary_minimum_d0": ext.r_sec / d if ext.exists else math.nan,
             "secondary_minimum_kT": ext.v_sec if ext.exists else math.nan,
-            "wall_time": _time.perf_counter() - wall0,
-            "wall_time_equilibration": wall_eq,
+            "secondary_contacts_fraction": _secondary_fraction(sim, final),
+            "wall_time": _time.perf_counter()
+            - wall0
+            + (state["wall_before"] if "resumed" in state else 0.0)
+            + (state["wall_equilibration"] if "resumed" in state else 0.0),
+            "wall_time_equilibration": state["wall_equilibration"],
             "wall_time_coagulation": wall_c,
             "steps_per_second": steps / wall_c if wall_c > 0 else math.nan,
+            "particle_steps_per_second": steps * sim.n / wall_c if wall_c > 0 else math.nan,
             "phi": float(sim.structure().volume_fraction),
             "rebuilds": int(sim.diagnostics.rebuilds),
         }
@@ -542,15 +658,124 @@ class BrownianCoagulation:
             series=ser,
             results=results,
             params=params,
-            suspension=suspension,
+            suspension=state["suspension"],
             device=_device.describe(sim.device),
             seed=self.seed,
         )
 
+    # ------------------------------------------------------------------ checkpoints
+    def save_checkpoint(self, path, sim, integ, state) -> Path:
+        """Engine checkpoint + noise counter + protocol state (series so far), atomically."""
+        import h5py
 
-def _bar(progress: bool, total: int, desc: str):
+        from ..io import checkpoint
+        from ..io.atomic import atomic_path
+
+        path = Path(path)
+        with atomic_path(path) as tmp:
+            checkpoint.save(tmp, sim, params={"brownian_coagulation": self.to_dict()})
+            with h5py.File(tmp, "a") as f:
+                g = f.create_group("brownian")
+                g.create_dataset("counter", data=integ.counter.numpy())
+                g.create_dataset("suspension", data=state["suspension"])
+                g.attrs["protocol"] = json.dumps(self.to_dict())
+                g.attrs["state"] = json.dumps(
+                    {
+                        "steps": int(state["steps"]),
+                        "series": state["series"],
+                        "t_percolation": state["t_percolation"],
+                        "wall_before": state["wall_before"],
+                        "wall_equilibration": state["wall_equilibration"],
+                    }
+                )
+        return path
+
+    @classmethod
+    def resume(
+        cls, path, *, progress: bool = False, device: str | None = None, **changes
+    ) -> CoagulationResult:
+        """Continue the coagulation stage from a checkpoint written by a run with `checkpoint`.
+
+        changes: protocol fields to override (e.g. max_time to extend the cap). On the same
+        device type the continuation is bit-identical to the uninterrupted run.
+        """
+        import h5py
+
+        from .. import brownian as bd
+        from ..io import checkpoint
+
+        wall0 = _time.perf_counter()
+        path = Path(path)
+        try:
+            with h5py.File(path, "r") as f:
+                g = f["brownian"]
+                counter = np.asarray(g["counter"])
+                suspension = np.asarray(g["suspension"])
+                proto = json.loads(g.attrs["protocol"])
+                st = json.loads(g.attrs["state"])
+        except (OSError, KeyError) as e:
+            raise FileFormatError(f"{path}: not a Brownian coagulation checkpoint ({e})") from None
+        proto.update(changes)
+        if device is not None:
+            proto["device"] = device
+        self = cls.from_dict(proto)
+        plan = self.plan()
+        sim = checkpoint.load(path, device=self.device)
+        sim.integrator = None
+        steps = int(st["steps"])
+        force = bd.DLVOForce(
+            sim, self.model_at(steps * sim.dt), r_cut=plan["r_cut"], bonding=self.hamaker > 0
+        )
+        sim.add_force(force)
+        integ = bd.BrownianIntegrator(
+            sim, temperature=self.temperature, viscosity=self.viscosity, seed=self.seed
+        )
+        integ.counter.assign(counter.astype(np.int32))
+        sim.integrator = integ
+        plan["dt"] = sim.dt
+        state = {
+            "suspension": suspension,
+            "wall_equilibration": st["wall_equilibration"],
+            "steps": steps,
+            "series": {k: list(st["series"].get(k, [])) for k in SERIES},
+            "t_percolation": st["t_percolation"] if st["t_percolation"] is not None else math.nan,
+            "wall_before": st["wall_before"],
+            "resumed": True,
+        }
+        return self._coagulate(sim, force, integ, plan, state, progress, wall0)
+
+
+def _secondary_fraction(sim, model: DLVO) -> float:
+    """Fraction of physical contacts (pairs within the secondary-minimum well) left unbonded.
+
+    A pair counts as trapped in the secondary minimum when it is unbonded and its centre
+    distance lies between the barrier top and the inflection beyond the secondary minimum
+    (taken as r_sec + (r_sec - r_max)); 0 when the potential has no secondary minimum.
+    """
+    ext = model.extrema()
+    if not ext.exists or sim.n < 2:
+        return 0.0
+    from scipy.spatial import cKDTree
+
+    x = sim.positions
+    L = sim.box.L
+    r_hi = ext.r_sec + (ext.r_sec - ext.r_max)
+    tree = cKDTree(np.mod(x, L), boxsize=L)
+    pairs = tree.query_pairs(r_hi, output_type="ndarray")
+    if len(pairs) == 0:
+        return 0.0
+    dist = np.linalg.norm(sim.box.minimum_image(x[pairs[:, 1]] - x[pairs[:, 0]]), axis=1)
+    bonds = sim.bonds()
+    key = set(map(tuple, np.sort(bonds, axis=1).tolist()))
+    bonded = np.array([tuple(p) in key for p in np.sort(pairs, axis=1).tolist()], dtype=bool)
+    sec = (~bonded) & (dist > ext.r_max) & (dist < r_hi)
+    phys = bonded | sec
+    return float(sec.sum() / phys.sum()) if phys.any() else 0.0
+
+
+def _bar(progress: bool, total: int, desc: str, initial: int = 0):
     if not progress:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, unit="step", unit_scale=True, leave=False)
+    return tqdm(total=total, initial=initial, desc=desc, unit="step", unit_scale=True, leave=False)
