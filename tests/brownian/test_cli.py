@@ -1,0 +1,90 @@
+"""`warpgel generate bd`: a small run, config files, and one-line errors with exit status 2."""
+
+from pathlib import Path
+
+import h5py
+import pytest
+
+from warpgel.cli import main
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "bd.toml"
+SMALL = ["--device", "cpu", "--no-progress", "--equilibration-time", "1e-4", "--check-interval", "2e-4"]
+
+
+def test_generate_bd_small_run(tmp_path, capsys):
+    out = tmp_path / "bd.h5"
+    rc = main(
+        [
+            "generate",
+            "bd",
+            "--psi0",
+            "0",
+            "--phi",
+            "0.4",
+            "--n",
+            "150",
+            "--max-time",
+            "0.01",
+            *SMALL,
+            "-o",
+            str(out),
+        ]
+    )
+    assert rc == 0
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    assert "one percolating cluster" in line and str(out) in line
+    with h5py.File(out, "r") as f:
+        assert f["structure/positions"].shape == (150, 3)
+        assert "cluster_id" in f["structure"] and "bonds" in f["structure"]
+        assert f["results"].attrs["converged"] == 1
+        assert f.attrs["seed"] == 0
+
+
+def test_example_config_plans(capsys):
+    assert main(["generate", "bd", "--config", str(EXAMPLE), "--plan", "--device", "cpu"]) == 0
+    out = capsys.readouterr().out
+    assert "RMS step" in out and '"dt"' in out
+
+
+def test_flags_override_config(tmp_path, capsys):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[bd]\npsi0 = 15e-3\nn = 100\n")
+    assert main(["generate", "bd", "--config", str(cfg), "--psi0", "0.0", "--plan", "--device", "cpu"]) == 0
+    assert '"barrier_kT": 0.0' in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "args, msg",
+    [
+        (["--phi", "0.6"], "volume fraction"),
+        (["--phi", "0"], "volume fraction"),
+        (["--psi0", "-0.01"], "surface potential"),
+        (["--temperature", "-5"], "temperature"),
+        (["--dt", "1e-5"], "too large for kappa"),
+        (["--ionic-strength", "-1"], "ionic strength"),
+        (["--path", "dI", "--psi0", "0"], "dI path"),
+        (["--config", "/nonexistent/bd.toml"], "not found"),
+        ([], "-o"),
+    ],
+)
+def test_bad_input_one_line_error_exit_2(args, msg, capsys, tmp_path):
+    extra = [] if args == [] else ["-o", str(tmp_path / "x.h5")]
+    rc = main(["generate", "bd", "--device", "cpu", "--no-progress", *args, *extra])
+    assert rc == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("warpgel: error:") and msg in err
+    assert not (tmp_path / "x.h5").exists()
+
+
+def test_bad_config_key(tmp_path, capsys):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("psi = 1\n")
+    assert (
+        main(["generate", "bd", "--config", str(cfg), "-o", str(tmp_path / "x.h5"), "--device", "cpu"]) == 2
+    )
+    assert "unknown" in capsys.readouterr().err
+    cfg.write_text("[bd\n")
+    assert (
+        main(["generate", "bd", "--config", str(cfg), "-o", str(tmp_path / "x.h5"), "--device", "cpu"]) == 2
+    )
+    assert "invalid TOML" in capsys.readouterr().err

@@ -1,0 +1,188 @@
+"""BrownianCoagulation: stages, stopping rule, paths (dpH step / ramp, dI), HDF5 layout,
+checkpoint/resume, time-step and input validation."""
+
+import math
+
+import h5py
+import numpy as np
+import pytest
+
+from warpgel.errors import InputError
+from warpgel.protocols import BrownianCoagulation
+from warpgel.protocols.brownian import clusters, random_suspension
+
+D0 = 0.5e-6
+FAST = dict(device="cpu", equilibration_time=1e-4, check_interval=2e-4, max_time=0.02)
+
+
+@pytest.fixture(scope="module")
+def dph_step():
+    proto = BrownianCoagulation(n=300, psi0=0.0, seed=1, **FAST)
+    return proto, proto.run()
+
+
+def test_dph_step_reaches_one_percolating_cluster(dph_step):
+    _, res = dph_step
+    r = res.results
+    assert r["converged"] == 1 and r["percolating"] == 1
+    assert np.all(r["wraps"] == 1)
+    assert r["largest_cluster_fraction"] >= 1 - 1e-3 and r["unbonded_fraction"] <= 1e-3
+    assert r["coagulation_time"] > r["percolation_time"] > 0
+    assert 3.0 < r["bonds_per_particle"] < 6.0
+    assert r["phi"] == pytest.approx(0.4)
+    s = res.series
+    assert np.all(np.diff(s["time"]) > 0)
+    assert np.all(np.diff(s["largest_cluster"]) >= 0)  # irreversible: clusters only grow
+    assert np.all(np.diff(s["bonds_per_particle"]) >= 0)
+    assert s["largest_cluster"][-1] == 300
+    assert np.all(s["surface_potential"] == 0.0)
+
+
+def test_interpenetration_within_thesis_bound(dph_step):
+    # thesis sec. 5.2: < 0.1% of contacts above 1.0% d0, maximum 1.3% d0
+    r = dph_step[1].results
+    assert r["interpenetration_max_d0"] < 0.014
+    assert r["fraction_above_1pct"] < 0.005
+    assert r["interpenetration_mean_d0"] < 0.004
+
+
+def test_hdf5_layout(dph_step, tmp_path):
+    proto, res = dph_step
+    path = res.write(tmp_path / "bd.h5")
+    with h5py.File(path, "r") as f:
+        assert f.attrs["format"] == "warpgel/1"
+        for a in ("warpgel_version", "created", "device", "seed"):
+            assert a in f.attrs
+        st = f["structure"]
+        assert st["positions"].shape == (300, 3) and st["positions"].dtype == np.float64
+        assert st["radii"].shape == (300,) and np.allclose(st["radii"][()], 0.25e-6)
+        assert np.all(st["kind"][()] == 0)
+        assert np.allclose(st.attrs["box"], res.structure.box.L) and np.all(st.attrs["periodic"])
+        bonds = st["bonds"][()]
+        assert bonds.ndim == 2 and bonds.shape[1] == 2 and bonds.dtype == np.int32
+        cid = st["cluster_id"][()]
+        assert cid.shape == (300,) and np.all(cid == 0)
+        ser = f["series"]
+        for k in ("time", "bonded_fraction", "coordination", "largest_cluster", "bonds_per_particle"):
+            assert ser[k].shape == ser["time"].shape
+        assert ser["bonded_fraction"][-1] == 1.0
+        res_attrs = f["results"].attrs
+        for k in ("converged", "coagulation_time", "dt", "z", "interpenetration_max_d0", "barrier_kT"):
+            assert k in res_attrs
+        assert "suspension" in f["snapshots"]
+        assert "psi0" in f["params"].attrs["json"]
+    from warpgel.io import hdf5
+
+    back = hdf5.read(path)
+    assert back["structure"].bonds.shape == bonds.shape
+
+
+def test_dph_ramp_reaches_one_cluster():
+    proto = BrownianCoagulation(n=200, psi0=0.0, ramp_time=3e-4, seed=2, **FAST)
+    res = proto.run()
+    r, s = res.results, res.series
+    assert r["converged"] == 1 and r["largest_cluster_fraction"] == 1.0
+    psi = s["surface_potential"]
+    assert psi[0] == pytest.approx(30e-3) and psi[-1] == 0.0 and np.all(np.diff(psi) <= 0)
+    assert proto.value_at(1.5e-4) == pytest.approx(15e-3)
+
+
+def test_dI_path_reaches_one_cluster():
+    proto = BrownianCoagulation(n=200, psi0=12e-3, path="dI", seed=3, **FAST)
+    sus = proto.suspension_model()
+    assert sus.hamaker == 0 and sus.kappa == pytest.approx(1e8 / 3) and sus.surface_potential == 12e-3
+    res = proto.run()
+    r = res.results
+    assert r["converged"] == 1 and r["percolating"] == 1
+    assert np.all(res.series["kappa"] == 1e8)
+    assert r["barrier_kT"] < 0.5  # 12 mV: Delta E about 0 kT
+
+
+def test_checkpoint_resume_is_bit_identical(tmp_path):
+    ck = tmp_path / "ck.h5"
+    kw = dict(FAST, max_time=1.2e-3, check_interval=2e-4)
+    proto = BrownianCoagulation(n=150, psi0=12e-3, seed=4, checkpoint=str(ck), **kw)
+    full = proto.run()
+    assert ck.exists() and full.results["converged"] == 0
+    with h5py.File(ck, "r") as f:
+        done = __import__("json").loads(f["brownian"].attrs["state"])["steps"]
+    assert 0 < done < full.results["coagulation_steps"]
+    resumed = BrownianCoagulation.resume(ck)
+    assert resumed.results["coagulation_steps"] == full.results["coagulation_steps"]
+    assert np.array_equal(resumed.structure.positions, full.structure.positions)
+    assert np.array_equal(resumed.structure.bonds, full.structure.bonds)
+    for k in ("time", "largest_cluster", "bonds_per_particle"):
+        assert np.array_equal(resumed.series[k], full.series[k])
+    # the cap can be raised on resume
+    longer = BrownianCoagulation.resume(ck, max_time=1.6e-3)
+    assert longer.results["coagulation_steps"] > full.results["coagulation_steps"]
+
+
+def test_plan_reports_time_step_rule():
+    p = BrownianCoagulation(psi0=15e-3).plan()
+    ts = p["time_step"]
+    assert ts["rms_step"] <= 0.1 / 1e8 * (1 + 1e-9)
+    assert ts["max_drift"] <= 0.1 / 1e8 * (1 + 1e-9)
+    assert p["final_potential"]["barrier_kT"] == pytest.approx(5.65, abs=0.01)
+    assert p["check_steps"] % p["chunk"] == 0 and p["equilibration_steps"] % p["chunk"] == 0
+    assert 0.1 * D0 <= p["skin"] < 0.3 * D0
+    assert "RMS step" in p["describe"]
+
+
+def test_time_step_that_cannot_resolve_kappa_is_rejected():
+    ok = BrownianCoagulation(psi0=15e-3).plan()["dt"]
+    with pytest.raises(InputError, match="too large for kappa"):
+        BrownianCoagulation(psi0=15e-3, dt=4 * ok).plan()
+    with pytest.raises(InputError, match="too large for kappa"):
+        BrownianCoagulation(psi0=0.0, kappa=1e9, dt=ok).plan()  # fine Debye length, same dt
+    assert BrownianCoagulation(psi0=15e-3, dt=0.5 * ok).plan()["dt"] == 0.5 * ok
+
+
+@pytest.mark.parametrize(
+    "kw, msg",
+    [
+        (dict(phi=0.6), "volume fraction"),
+        (dict(phi=0.0), "volume fraction"),
+        (dict(phi=-0.1), "volume fraction"),
+        (dict(psi0=-1e-3), "surface potential"),
+        (dict(psi_initial=-1e-3), "surface potential"),
+        (dict(temperature=-10.0), "temperature"),
+        (dict(temperature=0.0), "temperature"),
+        (dict(kappa=-1e8), "kappa"),
+        (dict(path="dX"), "path"),
+        (dict(n=1), "particles"),
+        (dict(psi0=40e-3), "psi_initial"),
+        (dict(path="dI", psi0=0.0), "dI path"),
+        (dict(hamaker=-1e-20), "Hamaker"),
+        (dict(max_time=0.0), "max_time"),
+    ],
+)
+def test_bad_inputs_are_rejected(kw, msg):
+    with pytest.raises(InputError, match=msg):
+        BrownianCoagulation(**kw).plan()
+
+
+def test_from_dict_rejects_unknown_keys_and_accepts_ionic_strength():
+    with pytest.raises(InputError, match="unknown"):
+        BrownianCoagulation.from_dict({"psi": 1e-3})
+    p = BrownianCoagulation.from_dict({"ionic_strength": 1e-3})
+    assert p.kappa == pytest.approx(1.03e8, rel=0.01)
+    q = BrownianCoagulation.from_dict(p.to_dict())
+    assert q.kappa == p.kappa
+    with pytest.raises(InputError):
+        BrownianCoagulation.from_dict({"ionic_strength": -1.0})
+
+
+def test_random_suspension_and_clusters():
+    s = random_suspension(200, 0.4, D0, seed=0)
+    assert s.volume_fraction == pytest.approx(0.4)
+    x = s.positions
+    d = s.box.minimum_image(x[:, None] - x[None])
+    r = np.linalg.norm(d, axis=-1) + np.eye(200) * D0
+    assert r.min() >= D0 * (1 - 1e-9)
+    assert np.array_equal(random_suspension(200, 0.4, D0, seed=0).positions, x)
+    with pytest.raises(InputError):
+        random_suspension(200, 0.6, D0)
+    lab, sizes, wraps = clusters(4, np.array([[0, 1], [2, 3], [1, 0]]))
+    assert list(sizes) == [2, 2] and lab[0] == lab[1] != lab[2]
+    assert math.isfinite(sizes.sum())
