@@ -215,7 +215,8 @@ class BrownianCoagulation:
     the start of the destabilisation (overrides ramp_time). dt: None = the largest time step
     that resolves every potential of the run (warpgel.brownian.time_step, RMS step and drift
     <= resolution / kappa); a given dt is checked. max_time [s] (and max_steps) cap the
-    coagulation stage; check_interval [s]: how often clusters are analysed, series recorded
+    coagulation stage, max_wall_time [s] its wall-clock time (tested at each check);
+    check_interval [s]: how often clusters are analysed, series recorded
     and the stopping rule tested. skin: neighbour skin [m] (None: sized from the RMS step so
     that rebuilds come about every `rebuild_steps` steps, at least 0.1 d0). chunk: steps per
     engine call (one CUDA graph). checkpoint: path of a resumable checkpoint written every
@@ -242,6 +243,7 @@ class BrownianCoagulation:
     equilibration_time: float = 2e-3
     max_time: float = 2.0
     max_steps: int | None = None
+    max_wall_time: float | None = None
     check_interval: float = 2e-3
     unbonded_tolerance: float = 1e-3
     resolution: float = 0.1
@@ -333,6 +335,8 @@ class BrownianCoagulation:
             raise InputError(
                 f"bond_stiffness_factor (K dt / gamma) must be in (0, 0.25], got {self.bond_stiffness_factor}"
             )
+        if self.max_wall_time is not None and not (self.max_wall_time > 0):
+            raise InputError(f"max_wall_time must be > 0 s, got {self.max_wall_time}")
         if self.max_steps is not None and not (int(self.max_steps) >= 0):
             raise InputError(f"max_steps must be >= 0, got {self.max_steps}")
         for name in ("chunk", "rebuild_steps", "capacity", "contacts"):
@@ -572,7 +576,11 @@ class BrownianCoagulation:
             converged, lab, sizes, wraps = False, None, None, None
         bar = _bar(progress, max_steps, f"coagulation psi0={self.psi0 * 1e3:g} mV", initial=steps)
         wall_c0 = _time.perf_counter()
+        wall_cap = math.inf if self.max_wall_time is None else float(self.max_wall_time)
         while not converged and steps < max_steps:
+            if state["wall_before"] + _time.perf_counter() - wall_c0 > wall_cap:
+                state["wall_capped"] = True
+                break
             k_check = min(check_every, max_steps - steps)
             left = k_check
             while left > 0:
@@ -608,6 +616,7 @@ class BrownianCoagulation:
         series = state["series"]
         results = {
             "converged": int(converged),
+            "wall_capped": int(bool(state.get("wall_capped", False))),
             "coagulation_time": steps * dt,
             "coagulation_steps": steps,
             "percolation_time": state["t_percolation"],
