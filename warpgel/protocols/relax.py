@@ -1,0 +1,443 @@
+"""Relaxation: run engine steps until the system is static, with documented stop rules.
+
+A relaxation is a loop over ``sim.run(check_every)`` chunks (CUDA-graph replays on a GPU);
+after each chunk one observable pass reduces the state *on the device*
+(kernels/relax.py: a fixed-order two-kernel reduction) and copies NCOL numbers to the
+host. Nothing else syncs the host inside a relaxation.
+
+Three dynamics (``mode``), each an integrator hook so the whole loop stays capturable:
+
+- ``"quickmin"`` (default): per-particle quick-min energy minimisation
+  (`QuickMinIntegrator`): before each leapfrog step a particle keeps only the part of its
+  velocity along its net force, none if it points uphill. Particles roll downhill with
+  momentum but stop at once in free flight. It ends in a local energy minimum, the
+  quasi-static state the thesis' equilibrations aim at, much faster than plain descent.
+- ``"descent"``: velocities and spins set to zero after every step (the relaxation of
+  thesis sec. 8.2.2). A step moves a particle by F dt^2 / m: steepest descent of the
+  elastic energy; robust, slow near jamming.
+- ``"damped"``: the engine's central difference with Cundall local damping (alpha). Local
+  damping is proportional to |F|, so particles in free flight are not damped at all: below
+  jamming the kinetic energy of the "gas" decays only through collisions, slowly.
+
+Stop rules (tolerances dimensionless, lengths in units of ``length``, by default the largest
+radius of the measured kinds; forces relative to the mean contact force):
+
+- ``balanced``: a contact network carries load and is in equilibrium: the unbalanced force
+  ratio R = mean |F_net| over the free particles that touch something / mean |F_contact|
+  is at most ``force_ratio``. Below jamming isolated colliding pairs have R ~ 1, so the
+  rule only ends relaxations of load-bearing networks.
+- ``free`` (below jamming): no contact is left to relax: the largest overlap is at most
+  ``overlap`` * length (or the mean overlap with ``use_mean_overlap``), and the kinetic
+  energy per particle is at most 1/2 k_ref (``kinetic`` * length)^2 (k_ref: the largest
+  normal stiffness of the kinds measured). In ``descent`` mode the kinetic energy is zero
+  at every check, so only the overlap matters.
+- ``steps``: a fixed number of steps (no criterion), for comparisons with fixed-cycle codes.
+- ``cap``: ``max_steps`` reached without a rule holding; reported, never silent.
+
+No rule is tested before ``min_steps`` (at least one step: contacts enter the engine's
+history table at a force evaluation, so a check right after a radius change would miss them).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import warp as wp
+
+from ..errors import InputError
+
+MODES = ("quickmin", "descent", "damped")
+
+
+@dataclass(frozen=True)
+class RelaxState:
+    """One observation of a simulation (all SI).
+
+    force_ratio: mean |F_net| over free particles with at least one force-carrying contact
+    divided by the mean contact force (0 when no contact carries force).
+    force_ratio_all: the same numerator averaged over all free particles (PFC3D's ratio).
+    """
+
+    step: int
+    force_ratio: float
+    force_ratio_all: float
+    kinetic_energy: float
+    kinetic_per_particle: float
+    strain_energy: float
+    mean_overlap: float
+    max_overlap: float
+    contacts_per_particle: float
+    n: int
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _kind_mask(kinds) -> int:
+    if kinds is None:
+        return 0xFF
+    m = 0
+    for k in kinds:
+        m |= 1 << int(k)
+    return m
+
+
+class _Probe:
+    """Device buffers of the reduction (one per simulation, reused)."""
+
+    def __init__(self, sim):
+        from ..kernels import relax as kr
+
+        self.n_partials = int(min(max(sim.n, 1), 1024))
+        self.partial = wp.zeros((self.n_partials, kr.NCOL), dtype=wp.float64, device=sim.device)
+        self.out = wp.zeros(kr.NCOL, dtype=wp.float64, device=sim.device)
+
+
+def reduce_observables(sim, kinds=None) -> np.ndarray:
+    """The (NCOL,) vector of kernels/relax.py for `sim` (one small device->host copy)."""
+    from ..kernels import relax as kr
+
+    probe = getattr(sim, "_relax_probe", None)
+    if probe is None or probe.partial.device != wp.get_device(sim.device):
+        probe = _Probe(sim)
+        sim._relax_probe = probe
+    wp.launch(
+        kr.relax_partials,
+        probe.n_partials,
+        inputs=[
+            sim.x,
+            sim.v,
+            sim.w,
+            sim.f,
+            sim.f_ext,
+            sim.radius,
+            sim.kn,
+            sim.ks,
+            sim.inv_mass,
+            sim.inv_inertia,
+            sim.motion,
+            sim.kind,
+            sim.partner,
+            sim.fs,
+            sim.bond,
+            sim.L,
+            sim.periodic,
+            _kind_mask(kinds),
+            int(sim.n),
+        ],
+        outputs=[probe.partial],
+        device=sim.device,
+    )
+    wp.launch(kr.relax_reduce, kr.NCOL, inputs=[probe.partial], outputs=[probe.out], device=sim.device)
+    return probe.out.numpy().astype(np.float64)
+
+
+def measure(sim, kinds=None) -> RelaxState:
+    """Observe `sim` (reduced on the device). kinds: restrict the particle sums to these kinds
+    (contacts of such a particle with any partner count); None = all particles."""
+    from ..kernels import relax as kr
+
+    a = reduce_observables(sim, kinds)
+    n = int(a[kr.N_SELECTED])
+    total_c = a[kr.N_CONTACTS]
+    if total_c > 0:
+        mean_fc = a[kr.CONTACT_FORCE] / total_c
+        num = a[kr.NET_FORCE_TOUCHING] / a[kr.N_TOUCHING] if a[kr.N_TOUCHING] > 0 else 0.0
+        num_all = a[kr.NET_FORCE_FREE] / a[kr.N_FREE] if a[kr.N_FREE] > 0 else 0.0
+        ratio = float(num / mean_fc) if mean_fc > 0 else 0.0
+        ratio_all = float(num_all / mean_fc) if mean_fc > 0 else 0.0
+        mean_u = float(a[kr.OVERLAP_SUM] / total_c)
+    else:
+        ratio = ratio_all = mean_u = 0.0
+    ke = float(a[kr.KINETIC])
+    return RelaxState(
+        step=int(sim.step_count),
+        force_ratio=ratio,
+        force_ratio_all=ratio_all,
+        kinetic_energy=ke,
+        kinetic_per_particle=ke / max(n, 1),
+        strain_energy=float(a[kr.STRAIN]),
+        mean_overlap=mean_u,
+        max_overlap=float(a[kr.OVERLAP_MAX]),
+        contacts_per_particle=float(total_c / max(n, 1)),
+        n=n,
+    )
+
+
+class DescentIntegrator:
+    """Integrator hook: the engine's damped central difference, then velocities and spins set
+    to zero (thesis sec. 8.2.2). With v = 0 before every step the local damping term vanishes
+    and a step is x += F dt^2 / m: steepest descent of the elastic energy. Device work only
+    (capturable); it reads dt, skin and damping from the simulation at launch time, which the
+    engine's graph key already covers."""
+
+    def apply(self, sim) -> None:
+        from ..kernels import integrate as integ
+
+        wp.launch(
+            integ.integrate,
+            sim.n,
+            inputs=[
+                sim.x,
+                sim.v,
+                sim.w,
+                sim.f,
+                sim.t,
+                sim.f_ext,
+                sim.inv_mass,
+                sim.inv_inertia,
+                sim.motion,
+                sim.radius,
+                sim.x_ref,
+                sim.r_ref,
+                float(sim.model.damping),
+                float(sim.dt),
+                0.5 * sim.skin,
+                sim.L,
+                sim.periodic,
+                sim.rebuild_flag,
+                sim.status,
+            ],
+            device=sim.device,
+        )
+        wp.launch(integ.zero_velocities, sim.n, inputs=[sim.v, sim.w, sim.motion], device=sim.device)
+
+    def launch_key(self):
+        return ("descent",)
+
+
+class QuickMinIntegrator:
+    """Integrator hook: per-particle quick-min energy minimisation (kernels/relax.py).
+
+    Before each leapfrog step a particle's velocity is projected on its net force and
+    dropped when it points against it: the particle accelerates downhill like a heavy ball
+    but never climbs, and stops at once in free flight. It ends in the same kind of local
+    energy minimum as steepest descent (`DescentIntegrator`), in far fewer steps near
+    jamming. Local damping is not applied (the projection is the dissipation)."""
+
+    def apply(self, sim) -> None:
+        from ..kernels import relax as kr
+
+        wp.launch(
+            kr.quickmin_integrate,
+            sim.n,
+            inputs=[
+                sim.x,
+                sim.v,
+                sim.w,
+                sim.f,
+                sim.t,
+                sim.f_ext,
+                sim.inv_mass,
+                sim.inv_inertia,
+                sim.motion,
+                sim.radius,
+                sim.x_ref,
+                sim.r_ref,
+                float(sim.dt),
+                0.5 * sim.skin,
+                sim.L,
+                sim.periodic,
+                sim.rebuild_flag,
+                sim.status,
+            ],
+            device=sim.device,
+        )
+
+    def launch_key(self):
+        return ("quickmin",)
+
+
+_HOOKS = {"descent": DescentIntegrator, "quickmin": QuickMinIntegrator}
+
+
+def use_mode(sim, mode: str) -> None:
+    """Install the integrator hook of a relaxation mode on `sim` (kept until replaced).
+    "damped" removes a hook installed here; a foreign integrator is never replaced."""
+    cur = sim.integrator
+    ours = isinstance(cur, DescentIntegrator | QuickMinIntegrator)
+    if cur is not None and not ours:
+        if mode == "damped":
+            return
+        raise InputError(f"{mode} relaxation would replace the simulation's own integrator")
+    if mode == "damped":
+        sim.integrator = None
+        return
+    if not isinstance(cur, _HOOKS[mode]):
+        sim.integrator = _HOOKS[mode]()
+        sim.zero_velocities()
+
+
+@dataclass(frozen=True)
+class RelaxResult:
+    """What one relaxation did: steps taken, why it stopped, and the last observation."""
+
+    steps: int
+    reason: str  # "balanced", "free", "steps" or "cap"
+    state: RelaxState
+
+    @property
+    def converged(self) -> bool:
+        return self.reason != "cap"
+
+    @property
+    def hit_cap(self) -> bool:
+        return self.reason == "cap"
+
+    def to_dict(self) -> dict:
+        return {"steps": self.steps, "reason": self.reason, **self.state.to_dict()}
+
+
+class Relax:
+    """Relax a Simulation until a documented stop rule holds (see the module docstring).
+
+    Parameters
+    ----------
+    mode : "quickmin" (default), "descent" (velocities zeroed after every step) or "damped"
+        (the engine's local damping only).
+    force_ratio : tolerance of the ``balanced`` rule (None disables it).
+    overlap : tolerance of the largest overlap / length in the ``free`` rule (None disables
+        it); ``use_mean_overlap`` tests the mean overlap of the force-carrying contacts.
+    kinetic : kinetic-energy tolerance of the ``free`` rule, as an equivalent overlap / length.
+    length : length unit of the tolerances [m] (default: largest radius of the measured kinds).
+    stiffness : k_ref [N/m] of the kinetic rule (default: largest kn of the measured kinds).
+    steps : run exactly this many steps (fixed relaxation, no criterion); overrides the rules.
+    max_steps : step cap (reported as reason "cap" when hit).
+    min_steps : no rule is tested before this many steps.
+    check_every : steps between two observations (each is one on-device reduction + a copy
+        of NCOL numbers).
+    kinds : particle kinds the observations sum over (None = all).
+    """
+
+    def __init__(
+        self,
+        *,
+        mode: str = "quickmin",
+        force_ratio: float | None = 1e-2,
+        overlap: float | None = 1e-4,
+        kinetic: float = 1e-4,
+        use_mean_overlap: bool = False,
+        length: float | None = None,
+        stiffness: float | None = None,
+        steps: int | None = None,
+        max_steps: int = 50_000,
+        min_steps: int = 0,
+        check_every: int = 128,
+        kinds=None,
+    ):
+        if mode not in MODES:
+            raise InputError(f"relax mode must be one of {', '.join(MODES)}, got {mode!r}")
+        for name, val in (("force_ratio", force_ratio), ("overlap", overlap)):
+            if val is not None and not (isinstance(val, int | float) and val > 0 and math.isfinite(val)):
+                raise InputError(f"relax {name} tolerance must be finite and > 0 (or None), got {val}")
+        if not (isinstance(kinetic, int | float) and kinetic > 0 and math.isfinite(kinetic)):
+            raise InputError(f"relax kinetic tolerance must be finite and > 0, got {kinetic}")
+        for name, val in (("length", length), ("stiffness", stiffness)):
+            if val is not None and not (val > 0 and math.isfinite(val)):
+                raise InputError(f"relax {name} must be finite and > 0, got {val}")
+        if steps is not None and (not isinstance(steps, int) or steps < 0):
+            raise InputError(f"relax steps must be an integer >= 0, got {steps}")
+        if not (int(max_steps) >= 1 and int(min_steps) >= 0 and int(check_every) >= 1):
+            raise InputError("relax needs max_steps >= 1, min_steps >= 0 and check_every >= 1")
+        if steps is None and force_ratio is None and overlap is None:
+            raise InputError("relax needs a stop rule: force_ratio, overlap or a fixed number of steps")
+        self.mode = mode
+        self.force_ratio = force_ratio
+        self.overlap = overlap
+        self.kinetic = float(kinetic)
+        self.use_mean_overlap = bool(use_mean_overlap)
+        self.length = length
+        self.stiffness = stiffness
+        self.steps = None if steps is None else int(steps)
+        self.max_steps = int(max_steps)
+        self.min_steps = int(min_steps)
+        self.check_every = int(check_every)
+        self.kinds = None if kinds is None else tuple(int(k) for k in kinds)
+
+    def to_dict(self) -> dict:
+        return {
+            "mode": self.mode,
+            "force_ratio": self.force_ratio,
+            "overlap": self.overlap,
+            "kinetic": self.kinetic,
+            "use_mean_overlap": self.use_mean_overlap,
+            "length": self.length,
+            "stiffness": self.stiffness,
+            "steps": self.steps,
+            "max_steps": self.max_steps,
+            "min_steps": self.min_steps,
+            "check_every": self.check_every,
+            "kinds": None if self.kinds is None else list(self.kinds),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> Relax:
+        d = dict(d or {})
+        known = set(cls().to_dict())
+        bad = sorted(set(d) - known)
+        if bad:
+            raise InputError(f"unknown relax option(s): {', '.join(bad)} (known: {', '.join(sorted(known))})")
+        return cls(**d)
+
+    def replace(self, **kw) -> Relax:
+        d = self.to_dict()
+        d.update(kw)
+        return Relax.from_dict(d)
+
+    # ------------------------------------------------------------------ scales
+    def _scales(self, sim) -> tuple[float, float]:
+        kinds = sim.kinds
+        sel = np.ones(sim.n, dtype=bool) if self.kinds is None else np.isin(kinds, self.kinds)
+        if not np.any(sel):
+            sel = np.ones(sim.n, dtype=bool)
+        length = self.length if self.length is not None else float(sim.radii[sel].max())
+        k = self.stiffness if self.stiffness is not None else float(sim.kn.numpy()[sel].max())
+        return length, k
+
+    def rule(self, s: RelaxState, length: float, k: float) -> str | None:
+        """The rule that holds for observation `s`, or None."""
+        if self.force_ratio is not None and s.contacts_per_particle > 0 and s.force_ratio <= self.force_ratio:
+            return "balanced"
+        if self.overlap is not None:
+            u = s.mean_overlap if self.use_mean_overlap else s.max_overlap
+            ke_tol = 0.5 * k * (self.kinetic * length) ** 2
+            if u <= self.overlap * length and s.kinetic_per_particle <= ke_tol:
+                return "free"
+        return None
+
+    # ------------------------------------------------------------------ run
+    def run(self, sim, callback=None) -> RelaxResult:
+        """Relax `sim` in place; returns a RelaxResult (reason "cap" when max_steps was hit).
+        callback(state) is called after every check (host side, between graph replays).
+
+        The mode's integrator hook is installed on `sim` and left there (so that consecutive
+        relaxations replay the same captured graphs); `restore(sim)` removes it.
+        """
+        use_mode(sim, self.mode)
+        start = sim.step_count
+        if self.steps is not None:
+            sim.run(self.steps)
+            return RelaxResult(self.steps, "steps", measure(sim, self.kinds))
+        length, k = self._scales(sim)
+        # at least one step first: contacts enter the history table at a force evaluation
+        sim.run(min(max(self.min_steps, 1), self.max_steps))
+        done = sim.step_count - start
+        while True:
+            s = measure(sim, self.kinds)
+            if callback is not None:
+                callback(s)
+            why = self.rule(s, length, k)
+            if why is not None:
+                return RelaxResult(done, why, s)
+            if done >= self.max_steps:
+                return RelaxResult(done, "cap", s)
+            sim.run(min(self.check_every, self.max_steps - done))
+            done = sim.step_count - start
+
+
+def restore(sim) -> None:
+    """Remove an integrator hook installed by a quickmin / descent relaxation."""
+    if isinstance(sim.integrator, DescentIntegrator | QuickMinIntegrator):
+        sim.integrator = None
