@@ -1,13 +1,26 @@
 """Protocols: Python loops over engine steps (VEM, relaxation, Brownian coagulation, ...)."""
 
-from .relax import Relax, RelaxResult, RelaxState, measure
+from .relax import DescentIntegrator, QuickMinIntegrator, Relax, RelaxResult, RelaxState, measure
 from .void_expansion import VoidExpansion, VoidExpansionResult
 
-try:  # added by warpgel/protocols/brownian.py when present
-    from .brownian import BrownianCoagulation  # noqa: F401
-except ImportError:  # pragma: no cover - that module may not exist yet
-    BrownianCoagulation = None
 
-__all__ = ["Relax", "RelaxResult", "RelaxState", "VoidExpansion", "VoidExpansionResult", "measure"]
-if BrownianCoagulation is not None:
-    __all__.append("BrownianCoagulation")
+def __getattr__(name):
+    # lazy: the Brownian protocol (and its DLVO kernels) load only when asked for
+    if name == "BrownianCoagulation":
+        from .brownian import BrownianCoagulation
+
+        return BrownianCoagulation
+    raise AttributeError(f"module 'warpgel.protocols' has no attribute {name!r}")
+
+
+__all__ = [
+    "BrownianCoagulation",
+    "DescentIntegrator",
+    "QuickMinIntegrator",
+    "Relax",
+    "RelaxResult",
+    "RelaxState",
+    "VoidExpansion",
+    "VoidExpansionResult",
+    "measure",
+]
