@@ -205,3 +205,31 @@ def pair_gaps(
             b = wp.max(i, j)
             g = wp.length(min_image(x[b] - x[a], L, periodic)) - radius[a] - radius[b]
         gap[i, s] = g
+
+
+@wp.kernel
+def contact_counts(
+    x: wp.array(dtype=wp.vec3d),
+    radius: wp.array(dtype=wp.float64),
+    cand: wp.array2d(dtype=wp.int32),
+    count: wp.array(dtype=wp.int32),
+    L: wp.vec3d,
+    periodic: wp.vec3i,
+    factor: wp.float64,
+    out: wp.array(dtype=wp.int32),
+):
+    """Number of candidates j of i with centre distance < factor (r_i + r_j) (coordination).
+
+    Candidates cover every pair within the neighbour reach, so with factor - 1 below
+    reach / (2 r) this is the full count, computed without leaving the device.
+    """
+    i = wp.tid()
+    c = int(0)
+    for k in range(count[i]):
+        j = cand[i, k]
+        a = wp.min(i, j)
+        b = wp.max(i, j)
+        r = wp.length(min_image(x[b] - x[a], L, periodic))
+        if r < factor * (radius[a] + radius[b]):
+            c += 1
+    out[i] = c

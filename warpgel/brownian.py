@@ -457,6 +457,29 @@ class BrownianIntegrator:
         }
 
 
+def coordination_numbers(sim, tolerance: float = 0.01) -> np.ndarray:
+    """Per-particle contact numbers: neighbours closer than (1 + tolerance)(r_i + r_j).
+
+    Counted on the device from the neighbour candidates (thesis d_eps = (1 + eps) d0); needs
+    2 (1 + tolerance) r_max <= 2 r_max + reach (true for any DLVO cutoff >= 1.5 d0), else
+    falls back to the engine's host (k-d tree) count.
+    """
+    bk = _kernels()
+    rmax = float(np.max(sim.radii))
+    if 2.0 * tolerance * rmax > sim.reach:
+        return sim.coordination_numbers(tolerance)
+    if int(sim.rebuild_flag.numpy()[0]) != 0:  # candidates pending (e.g. before the first step)
+        sim._rebuild()
+    out = wp.zeros(sim.n, dtype=wp.int32, device=sim.device)
+    wp.launch(
+        bk.contact_counts,
+        sim.n,
+        inputs=[sim.x, sim.radius, sim.cand, sim.count, sim.L, sim.periodic, 1.0 + float(tolerance), out],
+        device=sim.device,
+    )
+    return out.numpy()
+
+
 def bond_gaps(sim) -> np.ndarray:
     """Surface gaps [m] of all bonds (each once; negative = interpenetration)."""
     bk = _kernels()

@@ -81,6 +81,9 @@ def test_bonds_are_irreversible_and_mirrored():
         si = np.flatnonzero(part[i] == j)
         sj = np.flatnonzero(part[j] == i)
         assert len(si) == 1 and len(sj) == 1 and bond[i, si[0]] == 1 and bond[j, sj[0]] == 1
+    # device contact count = host k-d tree count
+    for tol in (0.0, 0.01, 0.05):
+        np.testing.assert_array_equal(bd.coordination_numbers(sim, tol), sim.coordination_numbers(tol))
     # bonded gaps: fluctuations about contact, interpenetration well below 1.5% d0
     gaps = bd.bond_gaps(sim)
     assert len(gaps) == len(prev)

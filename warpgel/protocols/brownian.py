@@ -535,8 +535,16 @@ class BrownianCoagulation:
 
     def _record(self, sim, force, state, steps):
         series = state["series"]
+        from .. import brownian as bd
+
         bonds = sim.bonds()
-        lab, sizes, wraps = clusters(sim.n, bonds, sim.positions, sim.box)
+        if math.isfinite(state["t_percolation"]):
+            # bonds are permanent: once the largest cluster spans the box it keeps spanning,
+            # so the (host) spanning-tree winding test is skipped from then on
+            lab, sizes, wraps = clusters(sim.n, bonds)
+            wraps = np.array(sim.box.periodic, dtype=bool)
+        else:
+            lab, sizes, wraps = clusters(sim.n, bonds, sim.positions, sim.box)
         deg = np.bincount(bonds.ravel(), minlength=sim.n)
         m = force.model
         t = steps * sim.dt
@@ -544,7 +552,9 @@ class BrownianCoagulation:
         series["step"].append(steps)
         series["bonded_fraction"].append(float(np.mean(deg > 0)))
         series["bonds_per_particle"].append(2.0 * len(bonds) / sim.n)
-        series["coordination"].append(sim.coordination(self.coordination_tolerance))
+        series["coordination"].append(
+            float(np.mean(bd.coordination_numbers(sim, self.coordination_tolerance)))
+        )
         series["largest_cluster"].append(int(sizes[0]))
         series["n_clusters"].append(int(len(sizes)))
         periodic = np.array(sim.box.periodic)
@@ -608,6 +618,7 @@ class BrownianCoagulation:
             bar.close()
         if lab is None:  # resumed at the cap: nothing ran
             converged, lab, sizes, wraps = self._record(sim, force, state, steps)
+        lab, sizes, wraps = clusters(sim.n, sim.bonds(), sim.positions, sim.box)
         wall_c = state["wall_before"] + _time.perf_counter() - wall_c0
         bonds = sim.bonds()
         gaps = bd.bond_gaps(sim)
@@ -628,9 +639,9 @@ class BrownianCoagulation:
             "skin_d0": plan["skin"] / d,
             "n_bonds": len(bonds),
             "bonds_per_particle": 2.0 * len(bonds) / sim.n,
-            "z": sim.coordination(self.coordination_tolerance),
+            "z": float(np.mean(bd.coordination_numbers(sim, self.coordination_tolerance))),
             "largest_cluster_fraction": float(sizes[0]) / sim.n,
-            "percolating": int(series["percolating"][-1]),
+            "percolating": int(bool(np.all(wraps[np.array(sim.box.periodic)]))),
             "wraps": wraps.astype(np.int8),
             "unbonded_fraction": float(np.mean(np.bincount(bonds.ravel(), minlength=sim.n) == 0)),
             "n_clusters": int(len(sizes)),
