@@ -66,7 +66,14 @@ def main(argv=None) -> int:
     ap.add_argument("--path", choices=("dpH", "dI"), default="dpH", help="destabilisation path (dpH)")
     ap.add_argument("--time-cap", type=float, default=2.0, help="cap on coagulation time per run [s]")
     ap.add_argument("--wall-cap", type=float, default=None, help="cap on wall time per run [s]")
-    ap.add_argument("--check-interval", type=float, default=2e-3, help="stopping-rule check interval [s]")
+    ap.add_argument(
+        "--secondary-tolerance",
+        type=float,
+        default=None,
+        help="stop only when at most this fraction of contacts is in the secondary minimum (thesis ~0.07)",
+    )
+    ap.add_argument("--min-time", type=float, default=0.0, help="coagulate at least this long [s]")
+    ap.add_argument("--check-interval", type=float, default=1e-3, help="stopping-rule check interval [s]")
     ap.add_argument("--equilibration-time", type=float, default=2e-3, help="suspension stage [s]")
     ap.add_argument("--chunk", type=int, default=256, help="steps per engine call / CUDA graph")
     ap.add_argument("--pore-points", type=int, default=1_000_000, help="pore-probe test points (1e6)")
@@ -95,6 +102,8 @@ def main(argv=None) -> int:
             seed=args.seed,
             max_time=args.time_cap,
             max_wall_time=args.wall_cap,
+            secondary_tolerance=args.secondary_tolerance,
+            min_time=args.min_time,
             check_interval=args.check_interval,
             equilibration_time=args.equilibration_time,
             chunk=args.chunk,

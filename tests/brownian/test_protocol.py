@@ -98,6 +98,39 @@ def test_dI_path_reaches_one_cluster():
     assert r["barrier_kT"] < 0.5  # 12 mV: Delta E about 0 kT
 
 
+def test_min_time_and_secondary_series():
+    proto = BrownianCoagulation(n=150, psi0=12e-3, seed=5, min_time=1.6e-3, **FAST)
+    res = proto.run()
+    r, s = res.results, res.series
+    assert r["converged"] == 1 and r["coagulation_time"] >= 1.6e-3
+    assert s["percolating"][-1] == 1 and np.all(s["percolating"][np.argmax(s["percolating"] > 0) :] == 1)
+    sec = s["secondary_fraction"]
+    assert sec.shape == s["time"].shape and np.all((sec >= 0) & (sec <= 1)) and sec.max() > 0
+    assert r["secondary_contacts_fraction"] == pytest.approx(sec[-1])
+
+
+def test_secondary_fraction_counts_unbonded_pairs_in_the_well():
+    import warpgel as wg
+    from warpgel.protocols.brownian import _secondary_fraction
+
+    from .helpers import bd_system
+
+    m = wg.DLVO(surface_potential=15e-3)
+    r_sec, _ = m.secondary_minimum()
+    L = 8 * D0
+    x = [[1 * D0, 1 * D0, 1 * D0], [1 * D0 + r_sec, 1 * D0, 1 * D0]]  # unbonded, in the well
+    x += [[5 * D0, 5 * D0, 5 * D0], [6 * D0, 5 * D0, 5 * D0], [5 * D0, 6 * D0, 5 * D0]]  # bonded
+    x += [[1 * D0, 5 * D0, 1 * D0], [1 * D0, 5 * D0 + 1.3 * D0, 1 * D0]]  # too far apart
+    sim, _, _ = bd_system(np.array(x), L, m)
+    sim.bond_pairs([[2, 3], [2, 4]])
+    assert _secondary_fraction(sim, m) == pytest.approx(1 / 3)
+    assert _secondary_fraction(sim, wg.DLVO(surface_potential=0.0)) == 0.0
+    with pytest.raises(InputError):
+        BrownianCoagulation(secondary_tolerance=1.5).plan()
+    with pytest.raises(InputError):
+        BrownianCoagulation(min_time=-1.0).plan()
+
+
 def test_checkpoint_resume_is_bit_identical(tmp_path):
     ck = tmp_path / "ck.h5"
     kw = dict(FAST, max_time=1.2e-3, check_interval=2e-4)

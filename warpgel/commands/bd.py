@@ -27,6 +27,8 @@ FLAGS = {
     "check_interval": "check_interval",
     "equilibration_time": "equilibration_time",
     "unbonded_tolerance": "unbonded_tolerance",
+    "secondary_tolerance": "secondary_tolerance",
+    "min_time": "min_time",
     "dt": "dt",
     "checkpoint": "checkpoint",
     "checkpoint_interval": "checkpoint_interval",
@@ -65,6 +67,13 @@ def register(sub):
     a("--check-interval", type=float, default=None, help="cluster check / series interval [s] (2e-3)")
     a("--equilibration-time", type=float, default=None, help="suspension equilibration [s] (2e-3)")
     a("--unbonded-tolerance", type=float, default=None, help="fraction allowed outside the cluster (1e-3)")
+    a(
+        "--secondary-tolerance",
+        type=float,
+        default=None,
+        help="also require at most this fraction of contacts in the secondary minimum (thesis: ~0.07)",
+    )
+    a("--min-time", type=float, default=None, help="coagulate at least this long [s] (default 0)")
     a("--dt", type=float, default=None, help="time step [s] (default: largest that resolves kappa)")
     a("--checkpoint", type=str, default=None, help="write a resumable checkpoint to this file")
     a("--checkpoint-interval", type=float, default=None, help="checkpoint every this coagulation time [s]")

@@ -53,6 +53,7 @@ SERIES = (
     "percolating",
     "surface_potential",
     "kappa",
+    "secondary_fraction",
 )
 
 
@@ -217,7 +218,11 @@ class BrownianCoagulation:
     <= resolution / kappa); a given dt is checked. max_time [s] (and max_steps) cap the
     coagulation stage, max_wall_time [s] its wall-clock time (tested at each check);
     check_interval [s]: how often clusters are analysed, series recorded
-    and the stopping rule tested. skin: neighbour skin [m] (None: sized from the RMS step so
+    and the stopping rule tested. Stopping rule: one percolating cluster with at most
+    unbonded_tolerance of the particles outside it, and (when given) at most
+    secondary_tolerance of the physical contacts left in the secondary minimum (thesis
+    sec. 5.3.3: about 7% at 15 mV), and at least min_time [s] of coagulation.
+    skin: neighbour skin [m] (None: sized from the RMS step so
     that rebuilds come about every `rebuild_steps` steps, at least 0.1 d0). chunk: steps per
     engine call (one CUDA graph). checkpoint: path of a resumable checkpoint written every
     checkpoint_interval [s] of coagulation time (0: at every check).
@@ -246,6 +251,8 @@ class BrownianCoagulation:
     max_wall_time: float | None = None
     check_interval: float = 2e-3
     unbonded_tolerance: float = 1e-3
+    secondary_tolerance: float | None = None
+    min_time: float = 0.0
     resolution: float = 0.1
     dt: float | None = None
     bond_stiffness_factor: float = 1.0 / 16.0
@@ -329,6 +336,10 @@ class BrownianCoagulation:
             raise InputError(f"Hamaker constant must be finite and >= 0 J, got {self.hamaker}")
         if not (self.equilibration_time >= 0 and self.ramp_time >= 0 and self.checkpoint_interval >= 0):
             raise InputError("equilibration_time, ramp_time and checkpoint_interval must be >= 0 s")
+        if self.secondary_tolerance is not None and not (0 <= self.secondary_tolerance < 1):
+            raise InputError(f"secondary_tolerance must be in [0, 1), got {self.secondary_tolerance}")
+        if not (self.min_time >= 0 and math.isfinite(self.min_time)):
+            raise InputError(f"min_time must be finite and >= 0 s, got {self.min_time}")
         if not (0 <= self.unbonded_tolerance < 1):
             raise InputError(f"unbonded_tolerance must be in [0, 1), got {self.unbonded_tolerance}")
         if not (0 < self.bond_stiffness_factor <= 0.25):
@@ -562,10 +573,15 @@ class BrownianCoagulation:
         series["percolating"].append(int(perc))
         series["surface_potential"].append(m.surface_potential)
         series["kappa"].append(m.kappa)
+        sec = _secondary_fraction(sim, m, bonds)
+        series["secondary_fraction"].append(sec)
         if perc and not math.isfinite(state["t_percolation"]):
             state["t_percolation"] = t
         outside = (sim.n - int(sizes[0])) / sim.n
-        return perc and outside <= self.unbonded_tolerance, lab, sizes, wraps
+        done = perc and outside <= self.unbonded_tolerance and t >= self.min_time * (1 - 1e-12)
+        if self.secondary_tolerance is not None:
+            done = done and sec <= self.secondary_tolerance
+        return done, lab, sizes, wraps
 
     def _coagulate(self, sim, force, integ, plan, state, progress, wall0) -> CoagulationResult:
         from .. import brownian as bd
@@ -648,7 +664,7 @@ class BrownianCoagulation:
             "barrier_kT": ext.barrier,
             "secondary_minimum_d0": ext.r_sec / d if ext.exists else math.nan,
             "secondary_minimum_kT": ext.v_sec if ext.exists else math.nan,
-            "secondary_contacts_fraction": _secondary_fraction(sim, final),
+            "secondary_contacts_fraction": _secondary_fraction(sim, final, bonds),
             "wall_time": _time.perf_counter()
             - wall0
             + (state["wall_before"] if "resumed" in state else 0.0)
@@ -765,12 +781,13 @@ class BrownianCoagulation:
         return self._coagulate(sim, force, integ, plan, state, progress, wall0)
 
 
-def _secondary_fraction(sim, model: DLVO) -> float:
-    """Fraction of physical contacts (pairs within the secondary-minimum well) left unbonded.
+def _secondary_fraction(sim, model: DLVO, bonds: np.ndarray | None = None) -> float:
+    """Fraction of physical contacts (bonded pairs + pairs in the secondary-minimum well)
+    that sit unbonded in the secondary minimum.
 
     A pair counts as trapped in the secondary minimum when it is unbonded and its centre
-    distance lies between the barrier top and the inflection beyond the secondary minimum
-    (taken as r_sec + (r_sec - r_max)); 0 when the potential has no secondary minimum.
+    distance lies between the barrier top r_max and r_sec + (r_sec - r_max); 0 when the
+    potential has no secondary minimum.
     """
     ext = model.extrema()
     if not ext.exists or sim.n < 2:
@@ -780,17 +797,19 @@ def _secondary_fraction(sim, model: DLVO) -> float:
     x = sim.positions
     L = sim.box.L
     r_hi = ext.r_sec + (ext.r_sec - ext.r_max)
-    tree = cKDTree(np.mod(x, L), boxsize=L)
-    pairs = tree.query_pairs(r_hi, output_type="ndarray")
+    pairs = cKDTree(np.mod(x, L), boxsize=L).query_pairs(r_hi, output_type="ndarray")
+    b = sim.bonds() if bonds is None else np.asarray(bonds)
+    n_b = len(b)
     if len(pairs) == 0:
         return 0.0
     dist = np.linalg.norm(sim.box.minimum_image(x[pairs[:, 1]] - x[pairs[:, 0]]), axis=1)
-    bonds = sim.bonds()
-    key = set(map(tuple, np.sort(bonds, axis=1).tolist()))
-    bonded = np.array([tuple(p) in key for p in np.sort(pairs, axis=1).tolist()], dtype=bool)
-    sec = (~bonded) & (dist > ext.r_max) & (dist < r_hi)
-    phys = bonded | sec
-    return float(sec.sum() / phys.sum()) if phys.any() else 0.0
+    n = np.int64(sim.n)
+    key = np.sort(pairs, axis=1).astype(np.int64) @ np.array([n, 1], dtype=np.int64)
+    bkey = np.sort(b, axis=1).astype(np.int64) @ np.array([n, 1], dtype=np.int64) if n_b else key[:0]
+    bonded = np.isin(key, bkey)
+    n_sec = int(np.sum(~bonded & (dist > ext.r_max)))
+    phys = n_b + n_sec
+    return n_sec / phys if phys else 0.0
 
 
 def _bar(progress: bool, total: int, desc: str, initial: int = 0):
