@@ -39,8 +39,7 @@ def device_bytes(sim: Simulation) -> int:
     for v in vars(sim).values():
         if isinstance(v, wp.array):
             total += v.capacity
-    g = sim._grid
-    total += g.scaled.capacity + 8 * int(np.prod(g.dims)) + 16 * sim.n  # cell tables + sort keys
+    total += sim._grid.nbytes  # cell list (counts + fixed-capacity id table)
     return total
 
 

@@ -64,3 +64,120 @@ def reset_reference(
     if i == 0:
         flag[0] = 0
         status[7] = status[7] + 1
+
+
+# -- capturable cell list (the engine's neighbour grid) ----------------------------------------
+# A fixed-capacity cell list built with plain kernels and integer atomics, so that a neighbour
+# rebuild can sit inside a captured CUDA graph (wp.HashGrid.build sorts with scratch memory
+# that cannot be captured in a conditional graph node). Cells are boxes of edge L_a / dims_a.
+
+
+@wp.func
+def cell_of(x: wp.vec3d, inv_cell: wp.vec3d, dims: wp.vec3i, periodic: wp.vec3i) -> wp.vec3i:
+    """Integer cell coordinates of position x (periodic axes wrap, closed axes clamp)."""
+    c = wp.vec3i(0, 0, 0)
+    for a in range(3):
+        k = int(wp.floor(x[a] * inv_cell[a]))
+        if periodic[a] != 0:
+            k = ((k % dims[a]) + dims[a]) % dims[a]
+        else:
+            k = wp.clamp(k, 0, dims[a] - 1)
+        c[a] = k
+    return c
+
+
+@wp.func
+def flat_cell(c: wp.vec3i, dims: wp.vec3i) -> int:
+    return (c[0] * dims[1] + c[1]) * dims[2] + c[2]
+
+
+@wp.kernel
+def clear_cells(cell_count: wp.array(dtype=wp.int32)):
+    cell_count[wp.tid()] = 0
+
+
+@wp.kernel
+def bin_particles(
+    x: wp.array(dtype=wp.vec3d),
+    inv_cell: wp.vec3d,
+    dims: wp.vec3i,
+    periodic: wp.vec3i,
+    cell_count: wp.array(dtype=wp.int32),
+    cell_items: wp.array2d(dtype=wp.int32),
+    status: wp.array(dtype=wp.int32),
+):
+    """Put particle i into its cell; status[8] keeps the highest cell occupancy seen."""
+    i = wp.tid()
+    c = flat_cell(cell_of(x[i], inv_cell, dims, periodic), dims)
+    slot = wp.atomic_add(cell_count, c, 1)
+    if slot < cell_items.shape[1]:
+        cell_items[c, slot] = i
+    wp.atomic_max(status, 8, slot + 1)
+
+
+@wp.func
+def offset_range(dim: int, periodic: int) -> wp.vec2i:
+    """Neighbour-cell offsets along one axis, each distinct cell once (small periodic dims)."""
+    if periodic != 0 and dim == 1:
+        return wp.vec2i(0, 0)
+    if periodic != 0 and dim == 2:
+        return wp.vec2i(0, 1)
+    return wp.vec2i(-1, 1)
+
+
+@wp.kernel
+def build_candidates_cells(
+    cell_count: wp.array(dtype=wp.int32),
+    cell_items: wp.array2d(dtype=wp.int32),
+    dims: wp.vec3i,
+    inv_cell: wp.vec3d,
+    x: wp.array(dtype=wp.vec3d),
+    radius: wp.array(dtype=wp.float64),
+    L: wp.vec3d,
+    periodic: wp.vec3i,
+    reach: wp.float64,
+    cand: wp.array2d(dtype=wp.int32),
+    count: wp.array(dtype=wp.int32),
+    status: wp.array(dtype=wp.int32),
+):
+    """Row i of `cand`: partners j (sorted by id) whose gap is below `reach` [m]; flag overflow."""
+    i = wp.tid()
+    xi = x[i]
+    ri = radius[i]
+    cap = cand.shape[1]
+    ccap = cell_items.shape[1]
+    ci = cell_of(xi, inv_cell, dims, periodic)
+    rx = offset_range(dims[0], periodic[0])
+    ry = offset_range(dims[1], periodic[1])
+    rz = offset_range(dims[2], periodic[2])
+    n = int(0)
+    for ox in range(rx[0], rx[1] + 1):
+        for oy in range(ry[0], ry[1] + 1):
+            for oz in range(rz[0], rz[1] + 1):
+                c = wp.vec3i(ci[0] + ox, ci[1] + oy, ci[2] + oz)
+                inside = int(1)
+                for a in range(3):
+                    if periodic[a] != 0:
+                        c[a] = (c[a] + dims[a]) % dims[a]
+                    elif c[a] < 0 or c[a] >= dims[a]:
+                        inside = 0
+                if inside == 1:
+                    fc = flat_cell(c, dims)
+                    m = wp.min(cell_count[fc], ccap)
+                    for s in range(m):
+                        j = cell_items[fc, s]
+                        if j != i:
+                            d = min_image(x[j] - xi, L, periodic)
+                            if wp.length(d) < ri + radius[j] + reach:
+                                if n < cap:
+                                    k = n
+                                    while k > 0 and cand[i, k - 1] > j:
+                                        cand[i, k] = cand[i, k - 1]
+                                        k -= 1
+                                    cand[i, k] = j
+                                n += 1
+    count[i] = wp.min(n, cap)
+    if n > cap:
+        wp.atomic_max(status, 1, n)
+    for k in range(n, cap):
+        cand[i, k] = -1

@@ -3,7 +3,7 @@
 Per-step order (what `Simulation.step` does, and what a captured CUDA graph replays)::
 
     if rebuild_flag:                       # some particle moved/grew more than skin/2
-        hash grid <- positions; candidate rows <- pairs with gap < skin + reach
+        cell list <- positions; candidate rows <- pairs with gap < skin + reach
     f, t <- contact forces (linear law, Coulomb slip, bonds), history rows updated
     f    += force terms (e.g. DLVO) registered with add_force()
     integrator: v, w <- damped central difference; x <- x + v dt (wrapped); flag rebuild
@@ -22,11 +22,11 @@ import warp as wp
 from . import device as _device
 from .box import Box
 from .errors import CapacityError, DivergenceError, InputError
-from .grid import BoxGrid
+from .grid import CellList
 from .structure import Structure
 
-STATUS_SIZE = 8  # 1 cand overflow (max count), 2 slot overflow (i+1), 3 non-finite (i+1), 4 left box (i+1),
-# 5 tensile breaks, 6 shear breaks, 7 rebuilds
+STATUS_SIZE = 9  # 1 cand overflow (max count), 2 slot overflow (i+1), 3 non-finite (i+1), 4 left box (i+1),
+# 5 tensile breaks, 6 shear breaks, 7 rebuilds, 8 highest cell-list occupancy
 
 
 def _kernels():
@@ -307,6 +307,8 @@ class Simulation:
             bad = int(np.flatnonzero(~self.box.inside(x))[0])
             raise InputError(f"particle {bad} lies outside the non-periodic box")
         self.x.assign(x)
+        if self._grid is not None and self._grid.occupancy(x) > 0.75 * self._grid.capacity:
+            self._new_grid(*self._grid_args, capacity=2 * self._grid.occupancy(x) + 8)
         self.request_rebuild()
 
     @property
@@ -435,24 +437,34 @@ class Simulation:
         # allow some growth before the grid must be remade (void growth)
         self._grid_rmax = rmax * 1.1
         cutoff = 2.0 * self._grid_rmax + self.skin + self.reach
-        self._grid = BoxGrid(
-            self.box, cutoff, self.n, self.device, max_pair_distance=2.0 * rmax + self.skin + self.reach
+        self._new_grid(cutoff, max_pair_distance=2.0 * rmax + self.skin + self.reach)
+
+    def _new_grid(self, cutoff: float, max_pair_distance: float, capacity: int | None = None) -> None:
+        self._grid = CellList(
+            self.box, cutoff, self.n, self.device, max_pair_distance=max_pair_distance,
+            positions=self.x.numpy(), capacity=capacity,
         )
+        self._grid_args = (cutoff, max_pair_distance)
+        self.status[8:9].fill_(0)
         self._graphs.clear()
+        self.request_rebuild()
 
     def _rebuild(self) -> None:
         _, integ, nb, _ = _kernels()
-        self._grid.build(self.x)
+        g = self._grid
+        g.build(self.x, self.status)
         wp.launch(
-            nb.build_candidates,
+            nb.build_candidates_cells,
             self.n,
             inputs=[
-                self._grid.id,
+                g.cell_count,
+                g.cell_items,
+                g.dims_v,
+                g.inv_cell,
                 self.x,
                 self.radius,
                 self.L,
                 self.periodic,
-                self._grid.inv_cell,
                 float(self.skin + self.reach),
                 self.cand,
                 self.count,
@@ -580,7 +592,15 @@ class Simulation:
                     warnings.warn(f"CUDA graph capture failed ({e}); running without graphs", stacklevel=2)
                     self.use_graph = cuda_graph = False
                     continue
-                wp.capture_launch(graph)
+                try:
+                    wp.capture_launch(graph)  # the first launch instantiates the graph
+                except RuntimeError as e:  # pragma: no cover - depends on driver support
+                    import warnings
+
+                    warnings.warn(f"CUDA graph launch failed ({e}); running without graphs", stacklevel=2)
+                    self.use_graph = cuda_graph = False
+                    self._graphs.clear()
+                    continue
             else:
                 for _ in range(k):
                     self._body()
@@ -596,6 +616,14 @@ class Simulation:
 
     def _check_status(self) -> None:
         s = self.status.numpy()
+        if s[8] > self._grid.capacity:
+            raise CapacityError(
+                f"cell list overflow: {int(s[8])} particles in one neighbour cell, capacity "
+                f"{self._grid.capacity} (particles crowded far beyond the initial packing)"
+            )
+        if s[8] > 0.75 * self._grid.capacity:
+            # grow before it overflows; the next step rebuilds with the larger list
+            self._new_grid(*self._grid_args, capacity=2 * int(s[8]) + 8)
         if s[1] > 0:
             raise CapacityError(
                 f"neighbour capacity exceeded: a particle has {int(s[1])} candidates but capacity is "
@@ -908,6 +936,8 @@ class Simulation:
         for name in self.STATE_ARRAYS:
             arr = getattr(self, name)
             val = np.asarray(d[name])
+            if name == "status" and val.shape == (8,):  # written before the cell-list slot existed
+                val = np.concatenate([val, [0]]).astype(val.dtype)
             expect = tuple(arr.shape) + ((3,) if arr.dtype == wp.vec3d else ())
             if val.shape != expect:
                 raise InputError(f"checkpoint array {name} has shape {val.shape}, expected {expect}")

@@ -55,3 +55,81 @@ class BoxGrid:
     @property
     def id(self):
         return self.grid.id
+
+
+class CellList:
+    """The engine's neighbour grid: a fixed-capacity cell list that CUDA graphs can capture.
+
+    Cells have edges h_a = L_a / dims_a >= cutoff (dims_a = floor(L_a / cutoff), the total
+    capped near N cells), so a pair closer than `cutoff` lies in the 3x3x3 block of cells
+    around either particle. Each cell holds up to `capacity` ids, sized from the occupancy
+    of the positions it is made for (twice the fullest cell plus 8, at least 16); the bin
+    kernel records the highest occupancy in status[8] so the engine can grow the list before
+    it overflows and raise if it ever does. The order of ids inside a cell depends on atomics,
+    but candidate rows are sorted by id, so forces never do.
+    """
+
+    def __init__(
+        self,
+        box: Box,
+        cutoff: float,
+        n: int,
+        device: str,
+        max_pair_distance: float | None = None,
+        positions: np.ndarray | None = None,
+        capacity: int | None = None,
+    ):
+        if not np.isfinite(cutoff) or cutoff <= 0:
+            raise InputError(f"neighbour cutoff must be positive, got {cutoff}")
+        L = box.L
+        reach = cutoff if max_pair_distance is None else float(max_pair_distance)
+        for a in range(3):
+            if box.periodic[a] and L[a] < 2.0 * reach:
+                raise InputError(
+                    f"periodic box edge {'xyz'[a]} = {L[a]:.4g} m is shorter than twice the interaction "
+                    f"range {reach:.4g} m: enlarge the box or use fewer/smaller particles"
+                )
+        dims = np.maximum(1, np.floor(L / cutoff).astype(np.int64))
+        target = max(n, 27)
+        if np.prod(dims) > target:
+            s = (np.prod(dims) / target) ** (1.0 / 3.0)
+            dims = np.maximum(1, np.floor(dims / s).astype(np.int64))
+        self.dims = tuple(int(d) for d in dims)
+        self.n_cells = int(np.prod(dims))
+        self.cell = L / dims
+        self.inv_cell = wp.vec3d(*(1.0 / self.cell))
+        self.dims_v = wp.vec3i(*self.dims)
+        self.periodic_v = wp.vec3i(*(int(p) for p in box.periodic))
+        self.cutoff = float(cutoff)
+        self.device = device
+        if capacity is None:
+            capacity = 16
+            if positions is not None and len(positions):
+                capacity = max(capacity, 2 * self.occupancy(positions) + 8)
+        self.capacity = int(capacity)
+        self.cell_count = wp.zeros(self.n_cells, dtype=wp.int32, device=device)
+        self.cell_items = wp.full((self.n_cells, self.capacity), -1, dtype=wp.int32, device=device)
+
+    def occupancy(self, positions: np.ndarray) -> int:
+        """Largest number of the given positions [m] in one cell (host-side)."""
+        c = np.floor(np.asarray(positions) / self.cell).astype(np.int64)
+        dims = np.asarray(self.dims)
+        c = np.where(np.asarray(self.periodic_v) != 0, np.mod(c, dims), np.clip(c, 0, dims - 1))
+        flat = (c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2]
+        return int(np.bincount(flat, minlength=1).max())
+
+    def build(self, x: wp.array, status: wp.array) -> None:
+        """Bin the positions (device work only, capturable)."""
+        from warpgel.kernels import neighbors as nb
+
+        wp.launch(nb.clear_cells, self.n_cells, inputs=[self.cell_count], device=self.device)
+        wp.launch(
+            nb.bin_particles,
+            x.shape[0],
+            inputs=[x, self.inv_cell, self.dims_v, self.periodic_v, self.cell_count, self.cell_items, status],
+            device=self.device,
+        )
+
+    @property
+    def nbytes(self) -> int:
+        return 4 * self.n_cells * (1 + self.capacity)

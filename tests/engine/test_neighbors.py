@@ -77,3 +77,43 @@ def test_skin_triggers_rebuild_and_never_misses_contacts(device):
         sim.step()
         assert _engine_pairs(sim) == brute_pairs(before)
     assert sim.diagnostics.rebuilds > 2
+
+
+@pytest.mark.parametrize("edge", [4.3, 5.5])
+def test_boxes_of_one_or_two_cells_per_axis(device, rng, edge):
+    """Periodic axes with 1 or 2 cells visit each distinct cell once (no doubled pairs)."""
+    L = np.array([edge, edge, 9.0]) * R
+    x = np.array([[0.2, 0.2, 0.5], [2.3, 0.3, 0.6], [0.3, 2.4, 3.0], [edge - 0.2, edge - 0.3, 5.2]]) * R
+    s = wg.Structure(np.mod(x, L), R, wg.Box(L))
+    sim = Simulation(s, ContactModel(), device=device, dt=1e-30, safety=1.0, skin=0.1 * R)
+    assert min(sim._grid.dims[:2]) <= 2
+    sim.step()
+    assert _engine_pairs(sim) == brute_pairs(s)
+    assert np.all(sim.count.numpy() == [len({j for j in row if j >= 0}) for row in sim.cand.numpy()])
+
+
+def test_crowded_cell_grows_the_cell_list(device, rng):
+    """Small particles crowded into one cell of a grid sized by a big one: no pair is lost."""
+    L = np.full(3, 16.0) * R
+    small = 0.12 * R
+    g = np.stack(np.meshgrid(*[np.arange(5)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    spread = (g * 3.0 + 1.0) * R  # 125 small particles spread over the box
+    crowd = 4.0 * R + g * 2.05 * small  # the same particles packed into one 1 R cube
+    x = np.vstack([[[12.0, 12.0, 12.0]], spread]) * 1.0
+    x[0] *= R
+    r = np.r_[2.0 * R, np.full(len(g), small)]
+    s = wg.Structure(x, r, wg.Box(L))
+    sim = Simulation(s, ContactModel(), device=device, dt=1e-30, safety=1.0, capacity=160, contacts=32)
+    cap0 = sim._grid.capacity
+    sim.positions = np.vstack([x[:1], crowd])
+    assert sim._grid.capacity > cap0 >= 16
+    sim.step()
+    assert _engine_pairs(sim) == brute_pairs(sim.structure())
+
+
+def test_cell_list_overflow_is_raised(device, rng):
+    s = random_packing(n=300, phi=0.4, seed=5)
+    sim = Simulation(s, ContactModel(), device=device)
+    sim._new_grid(*sim._grid_args, capacity=1)
+    with pytest.raises(wg.errors.CapacityError, match="cell list overflow"):
+        sim.step()
