@@ -603,8 +603,9 @@ class BrownianCoagulation:
         bar = _bar(progress, max_steps, f"coagulation psi0={self.psi0 * 1e3:g} mV", initial=steps)
         wall_c0 = _time.perf_counter()
         wall_cap = math.inf if self.max_wall_time is None else float(self.max_wall_time)
+        wall_session = _time.perf_counter()  # the wall cap applies to this call (a resume restarts it)
         while not converged and steps < max_steps:
-            if state["wall_before"] + _time.perf_counter() - wall_c0 > wall_cap:
+            if _time.perf_counter() - wall_session > wall_cap:
                 state["wall_capped"] = True
                 break
             k_check = min(check_every, max_steps - steps)
