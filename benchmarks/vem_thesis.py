@@ -39,6 +39,7 @@ def parse(argv=None):
     p.add_argument("--void-mass-floor", type=float, default=None)
     p.add_argument("--safety", type=float, default=None)
     p.add_argument("--stage3-dphi", type=float, default=None)
+    p.add_argument("--no-graph", action="store_true", help="plain launches instead of CUDA graphs")
     p.add_argument("--quick", action="store_true", help="short stage III (stage3_dphi 0.05), few snapshots")
     p.add_argument("--json", default=None, help="write all results to this JSON file")
     p.add_argument("--out-dir", default=None, help="write one .h5 run file per run here")
@@ -95,7 +96,7 @@ def main(argv=None) -> int:
     rows = []
     t_all = time.perf_counter()
     for label, kw in runs(args):
-        vem = VoidExpansion(**kw, device=args.device)
+        vem = VoidExpansion(**kw, device=args.device, graph=not args.no_graph)
         res = vem.run(progress=False)
         r = res.results
         n_particles = vem.ns + vem.nv

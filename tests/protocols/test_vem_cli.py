@@ -58,8 +58,8 @@ def test_every_protocol_parameter_has_an_option():
 
     names = set(inspect.signature(VoidExpansion.__init__).parameters) - {"self"}
     covered = {d for _, d, _, _ in OPTIONS} | {"relax", "relax_blowup", "relax_final", "device", "seed"}
-    covered |= {"skin", "capacity", "contacts", "min_cycles_after_inflection"} & names  # via --config
-    assert names <= covered | {"skin", "capacity", "contacts", "min_cycles_after_inflection"}
+    covered |= {"skin", "capacity", "contacts", "min_cycles_after_inflection", "graph"} & names  # via --config
+    assert names <= covered | {"skin", "capacity", "contacts", "min_cycles_after_inflection", "graph"}
     for key in ("ns", "nv", "n", "phi", "r_s", "r_v0", "blowup_steps", "kn_s", "ks_s", "kn_v", "ks_v"):
         assert key in {d for _, d, _, _ in OPTIONS}
     for key in ("rho_s", "rho_v", "damping", "friction", "eps", "z_target"):

@@ -158,6 +158,7 @@ class VoidExpansion:
         contacts: int | None = None,
         device: str = "auto",
         seed: int = 0,
+        graph: bool = True,
     ):
         def pos(name, v):
             if v is None or not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
@@ -248,6 +249,7 @@ class VoidExpansion:
         if self.contacts < 1 or self.capacity < 1:
             raise InputError("capacity and contacts must be at least 1")
         self.device = device
+        self.graph = bool(graph)
         self.seed = int(seed)
 
     # ------------------------------------------------------------------ parameters
@@ -334,6 +336,7 @@ class VoidExpansion:
             capacity=self.capacity,
             contacts=self.contacts,
             seed=self.seed,
+            graph=self.graph,
         )
         sim.set_masses(self.masses(s.radii, s.kind))
         sim.dt = self.safety * sim.critical_dt()
@@ -568,6 +571,7 @@ class VoidExpansion:
             contacts=24,
             seed=self.seed,
             safety=self.safety,
+            graph=self.graph,
         )
         z_before = sim.coordination(tolerance=self.eps, kinds=(STRUCTURE,))
         nb = sim.install_bonds(tolerance=self.eps, kinds=(STRUCTURE,))
