@@ -43,7 +43,6 @@ def register(sub):
         help="Brownian coagulation (DLVO) of a stable suspension into a particle gel",
         description="Brownian dynamics with DLVO forces: stable suspension, destabilisation (dpH or dI "
         "path, step or ramp), irreversible coagulation until one percolating cluster.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     a = p.add_argument
     a("--psi0", type=float, default=None, help="final surface potential [V] (default 15e-3)")
