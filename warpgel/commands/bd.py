@@ -7,7 +7,6 @@ the command-line flags that are given. Writes one HDF5 run file (DESIGN.md layou
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 # flag -> BrownianCoagulation field
