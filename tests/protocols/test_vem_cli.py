@@ -50,17 +50,17 @@ def test_unknown_config_key(tmp_path, capsys):
     assert "colour" in capsys.readouterr().err
 
 
-def test_every_protocol_parameter_has_an_option():
+def test_every_protocol_parameter_has_an_option_or_a_config_key(tmp_path):
     import inspect
 
-    from warpgel.commands.vem import OPTIONS
+    from warpgel.commands.vem import OPTIONS, load_config
     from warpgel.protocols import VoidExpansion
 
     names = set(inspect.signature(VoidExpansion.__init__).parameters) - {"self"}
-    covered = {d for _, d, _, _ in OPTIONS} | {"relax", "relax_blowup", "relax_final", "device", "seed"}
-    covered |= {"skin", "capacity", "contacts", "min_cycles_after_inflection", "graph"} & names  # via --config
-    assert names <= covered | {"skin", "capacity", "contacts", "min_cycles_after_inflection", "graph"}
-    for key in ("ns", "nv", "n", "phi", "r_s", "r_v0", "blowup_steps", "kn_s", "ks_s", "kn_v", "ks_v"):
-        assert key in {d for _, d, _, _ in OPTIONS}
-    for key in ("rho_s", "rho_v", "damping", "friction", "eps", "z_target"):
-        assert key in {d for _, d, _, _ in OPTIONS}
+    options = {d for _, d, _, _ in OPTIONS}
+    thesis = {"ns", "nv", "n", "phi", "r_s", "r_v0", "blowup_steps", "kn_s", "ks_s", "kn_v", "ks_v"}
+    thesis |= {"rho_s", "rho_v", "damping", "friction", "eps", "z_target"}
+    assert thesis <= options <= names
+    cfg = tmp_path / "all.toml"
+    cfg.write_text("\n".join(f"{k} = 1" for k in sorted(names)))
+    assert set(load_config(cfg)) == names  # every parameter is a valid config key

@@ -167,3 +167,27 @@ def test_thesis_eq_6_4_and_6_5_at_ns_1000(n):
     assert r["q_i_n13"] == pytest.approx(0.82, abs=0.05)
     assert r["phi_T_i"] == pytest.approx(0.62, abs=0.03)
     assert r["cycles_capped"] <= 0.1 * r["cycles"]
+
+
+@pytest.mark.parametrize("phi", [0.2, 0.55])
+def test_phi_s_range_of_sec_6_3_2_generates(phi):
+    """Phi_S from 0.2 to 0.55 generate (coarse growth, small system: runs, not numbers)."""
+    cap = {"max_steps": 2000}
+    vem = VoidExpansion(
+        ns=80,
+        n=0.5,
+        phi=phi,
+        r_v0=0.05 * RS,
+        stage3_dphi=0.03,
+        relax=cap,
+        relax_blowup=cap,
+        relax_final=cap,
+        device="cpu",
+        seed=1,
+    )
+    res = vem.run()
+    r = res.results
+    assert res.structure.n == 80 and r["n_bonds"] > 0
+    assert r["stopped_by"] in ("stage3", "q_max")
+    assert np.isfinite(r["z_final"])
+    assert res.series["phi_total"][-1] > 0.6

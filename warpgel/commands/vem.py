@@ -81,7 +81,11 @@ def load_config(path) -> dict:
     except tomllib.TOMLDecodeError as e:
         raise FileFormatError(f"{path}: not valid TOML ({e})") from None
     cfg = cfg.get("vem", cfg)
-    known = {d for _, d, _, _ in OPTIONS} | {"relax", "relax_blowup", "relax_final", "device", "seed"}
+    import inspect
+
+    from ..protocols.void_expansion import VoidExpansion
+
+    known = set(inspect.signature(VoidExpansion.__init__).parameters) - {"self"}
     bad = sorted(set(cfg) - known)
     if bad:
         raise InputError(f"{path}: unknown VEM parameter(s) {', '.join(bad)}")
