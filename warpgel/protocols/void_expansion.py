@@ -120,7 +120,9 @@ class VoidExpansion:
     stage3_dphi : after the inflection, keep growing until Phi_T - Phi_T,i >= stage3_dphi
         (data for the eq. 6.9 fit), z > z_target and the strain energy rises.
     snapshot_every : keep every k-th snapshot in the output (the chosen final one is always
-        kept). device, seed : Warp device and random seed (placement).
+        kept). min_cycles_after_inflection : stage-III cycles at least. capacity, contacts :
+        initial neighbour / contact table sizes (grown on demand). device, seed : Warp device
+        and random seed (placement). graph : CUDA-graph capture of the step chunks (engine).
     """
 
     def __init__(
