@@ -29,22 +29,31 @@ def test_info_lists_devices(capsys):
 
 
 def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path):
-    assert main(["demo", "--n", "1", "-o", str(tmp_path / "x.h5"), "--device", "cpu"]) == 2
+    assert main(["demo", "--ns", "1", "-o", str(tmp_path / "x.h5"), "--device", "cpu"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("warpgel: error:")
     assert main(["demo", "--device", "tpu", "-o", str(tmp_path / "x.h5")]) == 2
 
 
-def test_demo_writes_run_file(tmp_path):
+def test_demo_generates_analyses_and_plots(tmp_path, capsys):
+    import json
+
     out = tmp_path / "demo.h5"
-    assert main(["demo", "--n", "200", "--device", "cpu", "--no-progress", "-o", str(out)]) == 0
+    args = ["demo", "--ns", "80", "--device", "cpu", "--no-progress", "-o", str(out)]
+    args += ["--plots", str(tmp_path / "p")]
+    assert main(args) == 0
     run = hdf5.read(out)
     assert run["attrs"]["format"] == "warpgel/1"
     for key in ("warpgel_version", "created", "device", "seed"):
         assert key in run["attrs"]
-    assert run["structure"].n == 200
-    assert run["params"]["n"] == 200
-    assert run["results"]["n_bonds"] == len(run["structure"].bonds)
+    s = run["structure"]
+    assert s.n == 80 and set(np.unique(s.kind)) == {0}
+    assert run["results"]["n_bonds"] == len(s.bonds) > 0
+    assert 0.5 < run["results"]["q_i"] < 2.0
+    report = json.loads((tmp_path / "demo_report.json").read_text())
+    assert report["coordination"]["mean"] == pytest.approx(2 * len(s.bonds) / s.n, rel=0.2)
+    assert len(list((tmp_path / "p").glob("*.png"))) >= 8
+    assert "q_i n^1/3" in capsys.readouterr().out
 
 
 def test_hdf5_roundtrip_and_atomic_write(tmp_path, rng):

@@ -193,3 +193,37 @@ methods = "coordination"
     assert main(["run", str(toml), "--device", "cpu", "--no-progress"]) == 0
     assert "skipped" in capsys.readouterr().out
     assert main(["run", str(tmp_path / "missing.toml"), "--device", "cpu"]) == 2
+
+
+def test_bd_stage_runs_the_brownian_protocol(tmp_path):
+    """The registered "bd" stage drives BrownianCoagulation and hands its gel to analyze."""
+    text = """
+[pipeline]
+name = "bd-small"
+out_dir = "out"
+device = "cpu"
+seed = 2
+
+[[stage]]
+type = "bd"
+output = "bd.h5"
+[stage.params]
+n = 150
+phi = 0.4
+psi0 = 0.0
+
+[[stage]]
+type = "analyze"
+output = "report.json"
+[stage.params]
+methods = "coordination,clusters"
+"""
+    p = tmp_path / "p.toml"
+    p.write_text(text)
+    assert main(["run", str(p), "--no-progress"]) == 0
+    run = hdf5.read(tmp_path / "out" / "bd.h5")
+    s = run["structure"]
+    assert s.n == 150 and len(s.bonds) > s.n  # a bonded gel (z > 2)
+    rep = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert rep["clusters"]["percolating"] is True or any(rep["clusters"]["percolating"])
+    assert rep["coordination"]["mean"] > 2.0

@@ -468,8 +468,7 @@ def coordination_numbers(sim, tolerance: float = 0.01) -> np.ndarray:
     rmax = float(np.max(sim.radii))
     if 2.0 * tolerance * rmax > sim.reach:
         return sim.coordination_numbers(tolerance)
-    if int(sim.rebuild_flag.numpy()[0]) != 0:  # candidates pending (e.g. before the first step)
-        sim._rebuild()
+    sim.update_neighbors()  # candidates pending (e.g. before the first step)
     out = wp.zeros(sim.n, dtype=wp.int32, device=sim.device)
     wp.launch(
         bk.contact_counts,

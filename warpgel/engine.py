@@ -430,6 +430,14 @@ class Simulation:
     def request_rebuild(self) -> None:
         self.rebuild_flag.fill_(1)
 
+    def update_neighbors(self) -> None:
+        """Rebuild the candidate rows now if a rebuild is pending (host call, outside graphs)."""
+        for _ in range(2):  # twice if the check grew the cell list
+            if int(self.rebuild_flag.numpy()[0]) == 0:
+                return
+            self._rebuild()
+            self._check_status()
+
     def _ensure_grid(self) -> None:
         rmax = float(self.radius.numpy().max())
         if self._grid is not None and rmax <= self._grid_rmax:
@@ -441,8 +449,13 @@ class Simulation:
 
     def _new_grid(self, cutoff: float, max_pair_distance: float, capacity: int | None = None) -> None:
         self._grid = CellList(
-            self.box, cutoff, self.n, self.device, max_pair_distance=max_pair_distance,
-            positions=self.x.numpy(), capacity=capacity,
+            self.box,
+            cutoff,
+            self.n,
+            self.device,
+            max_pair_distance=max_pair_distance,
+            positions=self.x.numpy(),
+            capacity=capacity,
         )
         self._grid_args = (cutoff, max_pair_distance)
         self.status[8:9].fill_(0)

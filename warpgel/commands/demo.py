@@ -1,66 +1,65 @@
-"""`warpgel demo`: a small engine demo — a random packing relaxes, gets bonded, is stored."""
+"""`warpgel demo`: the thesis workflow in miniature.
+
+A void-expansion structure (ch. 6) is generated, bonded and relaxed, characterised with the
+whole analysis suite (ch. 4, 5) and plotted: ``demo.h5`` (DESIGN.md layout),
+``demo_report.json`` and one figure per method in ``demo_plots/``. On CPU the structure has
+300 particles (about a minute); on a GPU the thesis size, 8000.
+"""
 
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 
 def register(sub):
     from ..cli import add_common
 
-    p = sub.add_parser("demo", help="relax and bond a small random packing, write an HDF5 file")
+    p = sub.add_parser("demo", help="generate a small VEM gel, analyse and plot it (CPU or GPU)")
     p.add_argument("-o", "--output", default="demo.h5", help="output HDF5 file (default demo.h5)")
-    p.add_argument("--n", type=int, default=2000, help="number of particles (default 2000)")
-    p.add_argument("--phi", type=float, default=0.45, help="volume fraction (default 0.45)")
+    p.add_argument("--ns", type=int, default=None, help="structure particles (300 on CPU, 8000 on GPU)")
+    p.add_argument("--phi", type=float, default=0.4, help="structure volume fraction (default 0.4)")
+    p.add_argument("--plots", type=Path, default=Path("demo_plots"), help="figure folder")
     add_common(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    import numpy as np
-    from tqdm import tqdm
+    from .. import device as _device
+    from ..analysis.report import Options, analyze, write_report
+    from ..errors import InputError
+    from ..protocols.void_expansion import VoidExpansion
+    from ..viz.plots import plot_report
 
-    import warpgel as wg
-    from warpgel.engine import ContactModel, Simulation
-    from warpgel.errors import InputError
-    from warpgel.io import hdf5
-
-    if args.n < 2:
-        raise InputError("--n must be at least 2")
-    if not 0 < args.phi < 0.64:
-        raise InputError(f"--phi must be in (0, 0.64), got {args.phi}")
-    r = 0.25e-6
-    rng = np.random.default_rng(args.seed)
-    L = r * (4 * np.pi * args.n / (3 * args.phi)) ** (1 / 3)
-    s = wg.Structure(rng.uniform(0, L, (args.n, 3)), r, wg.Box.cube(L))
-    model = ContactModel(
-        kn=1e3, ks=1e2, friction=0.3, damping=0.7, bond_normal_strength=1e-4, bond_shear_strength=1e-6
-    )
-    sim = Simulation(s, model, device=args.device, seed=args.seed)
+    dev = _device.resolve(args.device)
+    ns = args.ns if args.ns is not None else (8000 if dev.startswith("cuda") else 300)
+    if ns < 50:
+        raise InputError(f"--ns must be at least 50 for a meaningful demo, got {ns}")
     t0 = time.perf_counter()
-    series = {"step": [], "kinetic_energy": [], "strain_energy": [], "unbalanced_force_ratio": []}
-    block = 200
-    for _ in tqdm(range(40), desc="relax", disable=args.no_progress, unit="block"):
-        sim.run(block)
-        series["step"].append(sim.step_count)
-        series["kinetic_energy"].append(sum(sim.kinetic_energy()))
-        series["strain_energy"].append(sim.strain_energy())
-        series["unbalanced_force_ratio"].append(sim.unbalanced_force_ratio())
-        if series["unbalanced_force_ratio"][-1] < 1e-2:
-            break
-    nb = sim.install_bonds(tolerance=0.01)
-    z = sim.coordination(tolerance=0.01)
-    out = hdf5.write(
-        args.output,
-        sim.structure(),
-        params=sim.info(),
-        series=series,
-        results={"n_bonds": nb, "z": z, "steps": sim.step_count, "wall_time_s": time.perf_counter() - t0},
-        device=sim.device,
-        seed=args.seed,
+    # Coarser void growth (r_V0 = 0.02 r_S, the thesis uses 0.005 r_S) keeps the demo short.
+    vem = VoidExpansion(
+        ns=ns, n=0.5, phi=args.phi, r_v0=0.02 * 0.25e-6, stage3_dphi=0.06, device=dev, seed=args.seed
+    )
+    res = vem.run(progress=not args.no_progress)
+    out = res.write(args.output)
+    t1 = time.perf_counter()
+    report = analyze(res.structure, "all", Options(device=dev, seed=args.seed, pore_points=200_000))
+    rep_path = write_report(Path(out).with_name(Path(out).stem + "_report.json"), report)
+    figs = plot_report(report, args.plots)
+    r = res.results
+    sp = report["straight_paths"]
+    print(
+        f"VEM on {dev}: {ns} structure particles, {vem.nv} voids, inflection q_i = {r['q_i']:.3f} "
+        f"(q_i n^1/3 = {r['q_i_n13']:.3f}, thesis 0.82), Phi_T,i = {r['phi_T_i']:.3f} (thesis 0.62); "
+        f"final z = {r['z_final']:.2f}, {r['n_bonds']} bonds, "
+        f"max overlap {100 * r['overlap_max_rel']:.2f}% d_S "
+        f"[{t1 - t0:.0f} s] -> {out}"
     )
     print(
-        f"relaxed {sim.n} particles in {sim.step_count} steps on {sim.info()['device']}: "
-        f"unbalanced force ratio {series['unbalanced_force_ratio'][-1]:.3g}, z = {z:.2f}, {nb} bonds -> {out}"
+        f"analysis: z = {report['coordination']['mean']:.2f}, straight paths lambda = {sp['lambda']:.2f}, "
+        f"SPmean = {sp['mean_length']:.2f}, pores a = {report['pore_sizes']['a']:.3f}, "
+        f"Voronoi k = {report['voronoi']['k_empirical']:.2f} [{time.perf_counter() - t1:.0f} s] "
+        f"-> {rep_path}, "
+        f"{len(figs)} figures in {args.plots}/"
     )
     return 0
