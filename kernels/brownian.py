@@ -22,7 +22,8 @@ draws depend on (seed, step, particle) only, never on thread scheduling or launc
 import warp as wp
 
 from .contacts import find_slot
-from .space import min_image, wrap
+from .integrate import commit_position
+from .space import min_image
 
 
 @wp.struct
@@ -173,16 +174,8 @@ def bd_integrate(
             )
             w[i] = t[i] / gr + xr * (ar / dt)
     xn = x[i] + dx
-    if not (wp.isfinite(xn) and wp.isfinite(dx)):
-        wp.atomic_max(status, 3, i + 1)
-    for k in range(3):
-        if periodic[k] == 0 and (xn[k] < wp.float64(0.0) or xn[k] > L[k]):
-            wp.atomic_max(status, 4, i + 1)
-    xn = wrap(xn, L, periodic)
-    x[i] = xn
-    moved = wp.length(min_image(xn - x_ref[i], L, periodic)) + wp.max(radius[i] - r_ref[i], wp.float64(0.0))
-    if moved > half_skin:
-        rebuild[0] = 1
+    ok = wp.isfinite(xn) and wp.isfinite(dx)
+    commit_position(i, xn, ok, x, radius, x_ref, r_ref, half_skin, L, periodic, rebuild, status)
 
 
 @wp.kernel

@@ -23,6 +23,36 @@ def damp(F: wp.vec3d, vel: wp.vec3d, alpha: wp.float64) -> wp.vec3d:
     return out
 
 
+@wp.func
+def commit_position(
+    i: int,
+    xi: wp.vec3d,
+    finite: bool,
+    x: wp.array(dtype=wp.vec3d),
+    radius: wp.array(dtype=wp.float64),
+    x_ref: wp.array(dtype=wp.vec3d),
+    r_ref: wp.array(dtype=wp.float64),
+    half_skin: wp.float64,
+    L: wp.vec3d,
+    periodic: wp.vec3i,
+    rebuild: wp.array(dtype=wp.int32),
+    status: wp.array(dtype=wp.int32),
+):
+    """Every integrator's last duty: flag a non-finite state (status 3) or an exit from a closed
+    axis (status 4), store the wrapped position, and request a neighbour rebuild once the
+    particle moved (or grew) more than half the skin since the last one."""
+    if not finite:
+        wp.atomic_max(status, 3, i + 1)
+    for a in range(3):
+        if periodic[a] == 0 and (xi[a] < wp.float64(0.0) or xi[a] > L[a]):
+            wp.atomic_max(status, 4, i + 1)
+    xw = wrap(xi, L, periodic)
+    x[i] = xw
+    moved = wp.length(min_image(xw - x_ref[i], L, periodic)) + wp.max(radius[i] - r_ref[i], wp.float64(0.0))
+    if moved > half_skin:
+        rebuild[0] = 1
+
+
 @wp.kernel
 def integrate(
     x: wp.array(dtype=wp.vec3d),
@@ -57,16 +87,7 @@ def integrate(
         w[i] = wi
     xi = x[i] + vi * dt
     ok = wp.isfinite(xi) and wp.isfinite(vi) and wp.isfinite(wi)
-    if not ok:
-        wp.atomic_max(status, 3, i + 1)
-    for a in range(3):
-        if periodic[a] == 0 and (xi[a] < wp.float64(0.0) or xi[a] > L[a]):
-            wp.atomic_max(status, 4, i + 1)
-    xi = wrap(xi, L, periodic)
-    x[i] = xi
-    moved = wp.length(min_image(xi - x_ref[i], L, periodic)) + wp.max(radius[i] - r_ref[i], wp.float64(0.0))
-    if moved > half_skin:
-        rebuild[0] = 1
+    commit_position(i, xi, ok, x, radius, x_ref, r_ref, half_skin, L, periodic, rebuild, status)
 
 
 @wp.kernel

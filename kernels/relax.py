@@ -12,7 +12,8 @@ partner count).
 import warp as wp
 
 from .contacts import series
-from .space import min_image, wrap
+from .integrate import commit_position
+from .space import min_image
 
 # columns of the reduced (NCOL,) vector
 NET_FORCE_TOUCHING = 0  # sum |F_net| over free selected particles with a force-carrying contact [N]
@@ -182,13 +183,4 @@ def quickmin_integrate(
         w[i] = wi
     xi = x[i] + vi * dt
     ok = wp.isfinite(xi) and wp.isfinite(vi) and wp.isfinite(wi)
-    if not ok:
-        wp.atomic_max(status, 3, i + 1)
-    for a in range(3):
-        if periodic[a] == 0 and (xi[a] < zero or xi[a] > L[a]):
-            wp.atomic_max(status, 4, i + 1)
-    xi = wrap(xi, L, periodic)
-    x[i] = xi
-    moved = wp.length(min_image(xi - x_ref[i], L, periodic)) + wp.max(radius[i] - r_ref[i], zero)
-    if moved > half_skin:
-        rebuild[0] = 1
+    commit_position(i, xi, ok, x, radius, x_ref, r_ref, half_skin, L, periodic, rebuild, status)

@@ -467,7 +467,7 @@ class Simulation:
         g = self._grid
         g.build(self.x, self.status)
         wp.launch(
-            nb.build_candidates_cells,
+            nb.build_candidates,
             self.n,
             inputs=[
                 g.cell_count,
