@@ -83,32 +83,7 @@ def profile(sim: Simulation, device: str, reps: int = 50) -> dict:
         )
 
     def integrate():
-        wp.launch(
-            integ.integrate,
-            sim.n,
-            inputs=[
-                sim.x,
-                sim.v,
-                sim.w,
-                sim.f,
-                sim.t,
-                sim.f_ext,
-                sim.inv_mass,
-                sim.inv_inertia,
-                sim.motion,
-                sim.radius,
-                sim.x_ref,
-                sim.r_ref,
-                0.7,
-                0.0,
-                0.5 * sim.skin,
-                sim.L,
-                sim.periodic,
-                sim.rebuild_flag,
-                sim.status,
-            ],
-            device=device,
-        )
+        sim.launch_integrate(damping=0.7, dt=0.0)
 
     return {"contact_forces": timed(forces), "integrate": timed(integrate), "rebuild": timed(sim._rebuild)}
 

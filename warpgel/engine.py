@@ -495,7 +495,7 @@ class Simulation:
     # ------------------------------------------------------------------ stepping
     def _body(self) -> None:
         """One step as device work only (capturable)."""
-        contacts, integ, _, _ = _kernels()
+        contacts = _kernels()[0]
         wp.capture_if(self.rebuild_flag, on_true=self._rebuild)
         wp.launch(
             contacts.contact_forces,
@@ -524,6 +524,12 @@ class Simulation:
         if self.integrator is not None:
             self.integrator.apply(self)
             return
+        self.launch_integrate()
+
+    def launch_integrate(self, damping: float | None = None, dt: float | None = None) -> None:
+        """Launch the damped central-difference step (device work only, capturable); defaults:
+        the model's damping and the simulation's dt. Integrator hooks may reuse it."""
+        _, integ, _, _ = _kernels()
         wp.launch(
             integ.integrate,
             self.n,
@@ -540,8 +546,8 @@ class Simulation:
                 self.radius,
                 self.x_ref,
                 self.r_ref,
-                float(self.model.damping),
-                float(self._dt),
+                float(self.model.damping if damping is None else damping),
+                float(self._dt if dt is None else dt),
                 0.5 * self.skin,
                 self.L,
                 self.periodic,

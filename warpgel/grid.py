@@ -17,26 +17,33 @@ from .box import Box
 from .errors import InputError
 
 
+def cell_dims(box: Box, cutoff: float, max_pair_distance: float | None, target: int) -> np.ndarray:
+    """Cells per axis: dims_a = floor(L_a / cutoff) (>= 1), coarsened to about `target` cells
+    (bigger cells stay correct, they only hold more points). Checks that every periodic edge
+    is at least twice `max_pair_distance` (default cutoff), as the minimum image requires."""
+    if not np.isfinite(cutoff) or cutoff <= 0:
+        raise InputError(f"neighbour cutoff must be positive, got {cutoff}")
+    L = box.L
+    reach = cutoff if max_pair_distance is None else float(max_pair_distance)
+    for a in range(3):
+        if box.periodic[a] and L[a] < 2.0 * reach:
+            raise InputError(
+                f"periodic box edge {'xyz'[a]} = {L[a]:.4g} m is shorter than twice the interaction "
+                f"range {reach:.4g} m: enlarge the box or use fewer/smaller particles"
+            )
+    dims = np.maximum(1, np.floor(L / cutoff).astype(np.int64))
+    if np.prod(dims) > target:
+        s = (np.prod(dims) / target) ** (1.0 / 3.0)
+        dims = np.maximum(1, np.floor(dims / s).astype(np.int64))
+    return dims
+
+
 class BoxGrid:
     def __init__(self, box: Box, cutoff: float, n: int, device: str, max_pair_distance: float | None = None):
         """cutoff: smallest cell edge [m]; max_pair_distance: the largest centre distance that
         must be resolved by the minimum image (default cutoff); it must stay below L/2."""
-        if not np.isfinite(cutoff) or cutoff <= 0:
-            raise InputError(f"neighbour cutoff must be positive, got {cutoff}")
         L = box.L
-        reach = cutoff if max_pair_distance is None else float(max_pair_distance)
-        for a in range(3):
-            if box.periodic[a] and L[a] < 2.0 * reach:
-                raise InputError(
-                    f"periodic box edge {'xyz'[a]} = {L[a]:.4g} m is shorter than twice the interaction "
-                    f"range {reach:.4g} m: enlarge the box or use fewer/smaller particles"
-                )
-        dims = np.maximum(1, np.floor(L / cutoff).astype(np.int64))
-        # Cap the cell count near 2 N (bigger cells stay correct, they only hold more points).
-        target = max(2 * n, 64)
-        if np.prod(dims) > target:
-            s = (np.prod(dims) / target) ** (1.0 / 3.0)
-            dims = np.maximum(1, np.floor(dims / s).astype(np.int64))
+        dims = cell_dims(box, cutoff, max_pair_distance, max(2 * n, 64))
         self.dims = tuple(int(d) for d in dims)
         self.cell = L / dims
         self.inv_cell = wp.vec3d(*(1.0 / self.cell))
@@ -79,21 +86,8 @@ class CellList:
         positions: np.ndarray | None = None,
         capacity: int | None = None,
     ):
-        if not np.isfinite(cutoff) or cutoff <= 0:
-            raise InputError(f"neighbour cutoff must be positive, got {cutoff}")
         L = box.L
-        reach = cutoff if max_pair_distance is None else float(max_pair_distance)
-        for a in range(3):
-            if box.periodic[a] and L[a] < 2.0 * reach:
-                raise InputError(
-                    f"periodic box edge {'xyz'[a]} = {L[a]:.4g} m is shorter than twice the interaction "
-                    f"range {reach:.4g} m: enlarge the box or use fewer/smaller particles"
-                )
-        dims = np.maximum(1, np.floor(L / cutoff).astype(np.int64))
-        target = max(n, 27)
-        if np.prod(dims) > target:
-            s = (np.prod(dims) / target) ** (1.0 / 3.0)
-            dims = np.maximum(1, np.floor(dims / s).astype(np.int64))
+        dims = cell_dims(box, cutoff, max_pair_distance, max(n, 27))
         self.dims = tuple(int(d) for d in dims)
         self.n_cells = int(np.prod(dims))
         self.cell = L / dims

@@ -176,32 +176,7 @@ class DescentIntegrator:
     def apply(self, sim) -> None:
         from ..kernels import integrate as integ
 
-        wp.launch(
-            integ.integrate,
-            sim.n,
-            inputs=[
-                sim.x,
-                sim.v,
-                sim.w,
-                sim.f,
-                sim.t,
-                sim.f_ext,
-                sim.inv_mass,
-                sim.inv_inertia,
-                sim.motion,
-                sim.radius,
-                sim.x_ref,
-                sim.r_ref,
-                float(sim.model.damping),
-                float(sim.dt),
-                0.5 * sim.skin,
-                sim.L,
-                sim.periodic,
-                sim.rebuild_flag,
-                sim.status,
-            ],
-            device=sim.device,
-        )
+        sim.launch_integrate()
         wp.launch(integ.zero_velocities, sim.n, inputs=[sim.v, sim.w, sim.motion], device=sim.device)
 
     def launch_key(self):
