@@ -46,13 +46,12 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .errors import FileFormatError, InputError
+from .errors import InputError
 from .structure import STRUCTURE, Structure
 
 STAGES: dict = {}
@@ -414,14 +413,10 @@ class Pipeline:
 
     @classmethod
     def from_toml(cls, path, out_dir=None) -> Pipeline:
+        from .io.toml import read_toml
+
         path = Path(path)
-        if not path.exists():
-            raise InputError(f"{path}: no such pipeline file")
-        try:
-            cfg = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as e:
-            raise FileFormatError(f"{path}: not valid TOML ({e})") from None
-        return cls(cfg, base=path.parent, out_dir=out_dir)
+        return cls(read_toml(path, "pipeline file"), base=path.parent, out_dir=out_dir)
 
     # ------------------------------------------------------------------ manifest
     @property

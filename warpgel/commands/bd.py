@@ -85,17 +85,9 @@ def register(sub):
 
 def load_config(path: Path) -> dict:
     """Flat dict of BrownianCoagulation fields from a TOML file ([bd] table or top level)."""
-    import tomllib
+    from ..io.toml import read_toml
 
-    from ..errors import InputError
-
-    try:
-        with open(path, "rb") as f:
-            cfg = tomllib.load(f)
-    except FileNotFoundError:
-        raise InputError(f"config file {path} not found") from None
-    except tomllib.TOMLDecodeError as e:
-        raise InputError(f"config file {path}: invalid TOML ({e})") from None
+    cfg = read_toml(path)
     for key in ("bd", "brownian"):
         if isinstance(cfg.get(key), dict):
             return dict(cfg[key])

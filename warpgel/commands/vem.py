@@ -7,8 +7,6 @@ tables); options given on the command line override the file.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 # (option, VoidExpansion keyword, type, help)
 OPTIONS = [
     ("--ns", "ns", int, "number of structure particles N_S (default 8000)"),
@@ -69,17 +67,10 @@ def register(sub):
 
 
 def load_config(path) -> dict:
-    import tomllib
+    from ..errors import InputError
+    from ..io.toml import read_toml
 
-    from ..errors import FileFormatError, InputError
-
-    path = Path(path)
-    if not path.exists():
-        raise InputError(f"{path}: no such config file")
-    try:
-        cfg = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise FileFormatError(f"{path}: not valid TOML ({e})") from None
+    cfg = read_toml(path)
     cfg = cfg.get("vem", cfg)
     import inspect
 
