@@ -72,6 +72,9 @@ def main(argv=None) -> int:
         default=None,
         help="stop only when at most this fraction of contacts is in the secondary minimum (thesis ~0.07)",
     )
+    ap.add_argument(
+        "--rigid-bonds", action="store_true", help="bonds with bending stiffness (rigid clusters)"
+    )
     ap.add_argument("--min-time", type=float, default=0.0, help="coagulate at least this long [s]")
     ap.add_argument("--check-interval", type=float, default=1e-3, help="stopping-rule check interval [s]")
     ap.add_argument("--equilibration-time", type=float, default=2e-3, help="suspension stage [s]")
@@ -104,6 +107,7 @@ def main(argv=None) -> int:
             max_wall_time=args.wall_cap,
             secondary_tolerance=args.secondary_tolerance,
             min_time=args.min_time,
+            rigid_bonds=args.rigid_bonds,
             check_interval=args.check_interval,
             equilibration_time=args.equilibration_time,
             chunk=args.chunk,

@@ -226,3 +226,47 @@ def contact_counts(
         if r < factor * (radius[a] + radius[b]):
             c += 1
     out[i] = c
+
+
+@wp.kernel
+def bond_bending(
+    w: wp.array(dtype=wp.vec3d),
+    partner: wp.array2d(dtype=wp.int32),
+    bond: wp.array2d(dtype=wp.int8),
+    owner: wp.array2d(dtype=wp.int32),
+    theta: wp.array2d(dtype=wp.vec3d),
+    k_r: wp.float64,
+    dt: wp.float64,
+    t: wp.array(dtype=wp.vec3d),
+):
+    """Add the bending/twisting moment -k_r theta of every bond to t[i] (rigid aggregates).
+
+    theta[i, s] is the relative rotation w_a - w_b of the canonical pair (a, b) = (min, max)
+    integrated since the bond formed [rad], carried along with the pair's mean spin; the
+    moment -k_r theta acts on a and +k_r theta on b (a pure couple: no net torque). owner[i, s]
+    holds the partner theta belongs to; a new or ended bond resets it. Thread i writes only
+    row i and t[i]; both mirror rows repeat the same arithmetic.
+    """
+    i = wp.tid()
+    zero = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(0.0))
+    ti = zero
+    for s in range(partner.shape[1]):
+        j = partner[i, s]
+        if j >= 0 and bond[i, s] != wp.int8(0):
+            a = wp.min(i, j)
+            b = wp.max(i, j)
+            th = theta[i, s]
+            if owner[i, s] != j:
+                th = zero
+                owner[i, s] = j
+            wm = wp.float64(0.5) * (w[a] + w[b])
+            th = th + wp.cross(wm, th) * dt + (w[a] - w[b]) * dt
+            theta[i, s] = th
+            if i == a:
+                ti = ti - th * k_r
+            else:
+                ti = ti + th * k_r
+        elif owner[i, s] != -1:
+            owner[i, s] = -1
+            theta[i, s] = zero
+    t[i] = t[i] + ti

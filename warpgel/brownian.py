@@ -57,6 +57,18 @@ def bond_stiffness(
     return factor * drag(radius, viscosity) / dt
 
 
+def rotational_drag(radius: float, viscosity: float = ETA_WATER) -> float:
+    """Stokes rotational drag coefficient 8 pi eta a^3 [N m s]."""
+    return 8.0 * math.pi * viscosity * radius**3
+
+
+def bending_stiffness(
+    dt: float, radius: float, viscosity: float = ETA_WATER, factor: float = BOND_FACTOR
+) -> float:
+    """Bond bending stiffness k_r [N m / rad] with k_r dt / (8 pi eta a^3) = factor."""
+    return factor * rotational_drag(radius, viscosity) / dt
+
+
 @dataclass(frozen=True)
 class TimeStep:
     """The time-step choice and its reasons (SI)."""
@@ -357,6 +369,50 @@ def device_pair_force(model: DLVO, r, device: str = "cpu") -> np.ndarray:
         device=dev,
     )
     return out.numpy()
+
+
+class BondBending:
+    """Engine force term: bending and twisting stiffness of bonds (rigid aggregates).
+
+    Each bond resists the relative rotation theta of its two particles with a couple
+    M = -k_r theta [N m] (k_r in N m / rad; default ``bending_stiffness(sim.dt, a)``). Together
+    with a tangential bond stiffness (sliding) and integrated spins, a bonded cluster then keeps
+    its shape and moves as a body (it still translates and rotates freely: a rigid rotation
+    has w_a = w_b and no couple). Without it bonds are hinges: bonded particles roll around
+    each other. The history (theta, owner) follows the engine's contact slots.
+    """
+
+    def __init__(self, sim, k_r: float | None = None):
+        a = float(np.max(sim.radii))
+        k = bending_stiffness(sim.dt, a) if k_r is None else float(k_r)
+        if not (k > 0 and math.isfinite(k)):
+            raise InputError(f"bond bending stiffness must be finite and > 0 N m/rad, got {k}")
+        self.k_r = k
+        shape = sim.partner.shape
+        self.theta = wp.zeros(shape, dtype=wp.vec3d, device=sim.device)
+        self.owner = wp.full(shape, -1, dtype=wp.int32, device=sim.device)
+
+    def launch_key(self) -> tuple:
+        return (self.k_r,)
+
+    def apply(self, sim) -> None:
+        if sim.partner.shape != self.theta.shape:
+            raise InputError("the contact table changed size: create BondBending after resizing it")
+        wp.launch(
+            _kernels().bond_bending,
+            sim.n,
+            inputs=[sim.w, sim.partner, sim.bond, self.owner, self.theta, self.k_r, float(sim.dt)],
+            outputs=[sim.t],
+            device=sim.device,
+        )
+
+    def state(self) -> dict:
+        """History arrays (checkpoints)."""
+        return {"theta": self.theta.numpy(), "owner": self.owner.numpy()}
+
+    def load_state(self, state: dict) -> None:
+        self.theta.assign(np.asarray(state["theta"], dtype=np.float64))
+        self.owner.assign(np.asarray(state["owner"], dtype=np.int32))
 
 
 class BrownianIntegrator:

@@ -24,8 +24,11 @@ def bd_system(
     temperature: float = 293.0,
     skin: float | None = None,
     r_cut: float | None = None,
+    rigid: bool = False,
 ):
-    """(sim, force or None, integrator) for spheres of diameter D0 in a periodic cube L."""
+    """(sim, force or None, integrator) for spheres of diameter D0 in a periodic cube L.
+
+    rigid: bonds with tangential and bending stiffness (bd.BondBending) instead of hinges."""
     x = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
     s = wg.Structure(x, A, wg.Box.cube(L))
     if dt is None:
@@ -39,6 +42,7 @@ def bd_system(
         s,
         dt=dt,
         bond_k=bd.bond_stiffness(dt, A),
+        bond_shear_k=0.5 * bd.bond_stiffness(dt, A) if rigid else 0.0,
         reach=rc - D0,
         skin=0.1 * D0 if skin is None else skin,
         device=device,
@@ -49,6 +53,8 @@ def bd_system(
     if model is not None:
         force = bd.DLVOForce(sim, model, r_cut=rc, bonding=bonding)
         sim.add_force(force)
+    if rigid:
+        sim.add_force(bd.BondBending(sim))
     integ = bd.BrownianIntegrator(sim, seed=seed, noise=noise, temperature=temperature)
     sim.integrator = integ
     return sim, force, integ

@@ -28,6 +28,7 @@ FLAGS = {
     "unbonded_tolerance": "unbonded_tolerance",
     "secondary_tolerance": "secondary_tolerance",
     "min_time": "min_time",
+    "rigid_bonds": "rigid_bonds",
     "dt": "dt",
     "checkpoint": "checkpoint",
     "checkpoint_interval": "checkpoint_interval",
@@ -72,6 +73,13 @@ def register(sub):
         help="also require at most this fraction of contacts in the secondary minimum (thesis: ~0.07)",
     )
     a("--min-time", type=float, default=None, help="coagulate at least this long [s] (default 0)")
+    a(
+        "--rigid-bonds",
+        action="store_const",
+        const=True,
+        default=None,
+        help="bonds resist sliding, rolling and twisting (rigid clusters; default: central hinges)",
+    )
     a("--dt", type=float, default=None, help="time step [s] (default: largest that resolves kappa)")
     a("--checkpoint", type=str, default=None, help="write a resumable checkpoint to this file")
     a("--checkpoint-interval", type=float, default=None, help="checkpoint every this coagulation time [s]")

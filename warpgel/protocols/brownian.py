@@ -224,7 +224,10 @@ class BrownianCoagulation:
     sec. 5.3.3: about 7% at 15 mV), and at least min_time [s] of coagulation.
     skin: neighbour skin [m] (None: sized from the RMS step so
     that rebuilds come about every `rebuild_steps` steps, at least 0.1 d0). chunk: steps per
-    engine call (one CUDA graph). checkpoint: path of a resumable checkpoint written every
+    engine call (one CUDA graph). rigid_bonds: bonds resist sliding (tangential stiffness
+    K/2 unless bond_shear_stiffness is set) and rolling/twisting (warpgel.brownian.BondBending,
+    k_r dt / (8 pi eta a^3) = bond_stiffness_factor), so bonded clusters keep their shape;
+    default False: central bonds (hinges). checkpoint: path of a resumable checkpoint written every
     checkpoint_interval [s] of coagulation time (0: at every check).
     """
 
@@ -257,6 +260,7 @@ class BrownianCoagulation:
     dt: float | None = None
     bond_stiffness_factor: float = 1.0 / 16.0
     bond_shear_stiffness: float = 0.0
+    rigid_bonds: bool = False
     skin: float | None = None
     rebuild_steps: int = 250
     capacity: int = 64
@@ -303,6 +307,10 @@ class BrownianCoagulation:
         for f in fields(self):
             v = getattr(self, f.name)
             if f.name in ("path", "schedule", "checkpoint", "device", "extra") or v is None:
+                continue
+            if f.name == "rigid_bonds":
+                if not isinstance(v, bool | np.bool_):
+                    raise InputError(f"rigid_bonds must be true or false, got {v!r}")
                 continue
             number(f.name, v)
         if not (isinstance(self.n, int | np.integer) and self.n >= 2):
@@ -497,7 +505,7 @@ class BrownianCoagulation:
             s,
             dt=max(plan["dt"], plan["dt_suspension"]),
             bond_k=plan["bond_stiffness"],
-            bond_shear_k=self.bond_shear_stiffness,
+            bond_shear_k=self._bond_shear_k(plan),
             reach=plan["r_cut"] - self.diameter,
             skin=plan["skin"],
             capacity=self.capacity,
@@ -508,11 +516,32 @@ class BrownianCoagulation:
         sim.dt = plan["dt_suspension"]
         force = bd.DLVOForce(sim, self.suspension_model(), r_cut=plan["r_cut"], bonding=False)
         sim.add_force(force)
+        self._add_bending(sim, plan)
         integ = bd.BrownianIntegrator(
             sim, temperature=self.temperature, viscosity=self.viscosity, seed=self.seed
         )
         sim.integrator = integ
         return sim, force, integ, plan
+
+    def _bond_shear_k(self, plan) -> float:
+        if self.bond_shear_stiffness > 0 or not self.rigid_bonds:
+            return self.bond_shear_stiffness
+        return 0.5 * plan["bond_stiffness"]
+
+    def _add_bending(self, sim, plan, state: dict | None = None):
+        """The bending term of rigid bonds (sized for the coagulation time step), or None."""
+        from .. import brownian as bd
+
+        if not self.rigid_bonds:
+            return None
+        k_r = bd.bending_stiffness(
+            plan["dt"], 0.5 * self.diameter, self.viscosity, self.bond_stiffness_factor
+        )
+        term = bd.BondBending(sim, k_r)
+        if state is not None:
+            term.load_state(state)
+        sim.add_force(term)
+        return term
 
     def run(self, *, progress: bool = False, structure: Structure | None = None) -> CoagulationResult:
         """Run all stages; returns a CoagulationResult (``.write(path)`` stores it)."""
@@ -714,6 +743,10 @@ class BrownianCoagulation:
             with h5py.File(tmp, "a") as f:
                 g = f.create_group("brownian")
                 g.create_dataset("counter", data=integ.counter.numpy())
+                for term in sim.force_terms:
+                    if hasattr(term, "state"):  # BondBending history
+                        for k, v in term.state().items():
+                            g.create_dataset(f"bending_{k}", data=v)
                 g.create_dataset("suspension", data=state["suspension"])
                 g.attrs["protocol"] = json.dumps(self.to_dict())
                 g.attrs["state"] = json.dumps(
@@ -747,6 +780,7 @@ class BrownianCoagulation:
             with h5py.File(path, "r") as f:
                 g = f["brownian"]
                 counter = np.asarray(g["counter"])
+                bending = {k[8:]: np.asarray(g[k]) for k in g if k.startswith("bending_")}
                 suspension = np.asarray(g["suspension"])
                 proto = json.loads(g.attrs["protocol"])
                 st = json.loads(g.attrs["state"])
@@ -764,6 +798,9 @@ class BrownianCoagulation:
             sim, self.model_at(steps * sim.dt), r_cut=plan["r_cut"], bonding=self.hamaker > 0
         )
         sim.add_force(force)
+        if self.rigid_bonds and not bending:
+            raise FileFormatError(f"{path}: rigid-bond checkpoint without its bending history")
+        self._add_bending(sim, plan, bending or None)
         integ = bd.BrownianIntegrator(
             sim, temperature=self.temperature, viscosity=self.viscosity, seed=self.seed
         )
