@@ -1,11 +1,20 @@
 """DEM step throughput: a bonded random packing with friction and damping.
 
 Prints particle-steps per second and device bytes per particle for N = 8 000, 100 000 and
-1 000 000 (choose with --sizes). Packing: a jittered simple cubic lattice with spacing just
-under 2 r (Phi ~ 0.52, about 5-6 contacts per particle), every touching pair bonded
-(thesis Table 8.1 strengths), friction 0.3, local damping 0.7, random initial velocities.
+1 000 000 (choose with --sizes). Packing (--packing):
 
-    python benchmarks/dem_step.py --device cuda --sizes 8000 100000 1000000
+- ``random`` (default): N spheres placed uniformly at random in a periodic cube at Phi = 0.55
+  with radius r/5, grown to r in 5 steps with a quick-min relaxation after each (the VEM
+  blow-up, thesis sec. 6.2.1); pairs closer than 1.01 (r_i + r_j) bonded: ~5 bonds per
+  particle. Particle ids are in placement order, i.e. spatially random, as in a generated
+  structure: the memory access pattern of real runs. ``--sort`` renumbers them in Morton
+  order of 2r cells (what a spatial sort would buy).
+- ``lattice``: a jittered simple cubic lattice with spacing just under 2 r (Phi ~ 0.52, 6
+  contacts, ~5 bonds per particle), ids in lattice order (best-case memory locality).
+
+Then: friction 0.3, local damping 0.7, bond strengths 1e-4 / 1e-6 N, random initial velocities.
+
+    python benchmarks/dem_step.py --device cuda --sizes 8000 100000 1000000 [--packing lattice]
 """
 
 from __future__ import annotations
@@ -22,6 +31,39 @@ from warpgel import device as wdev
 from warpgel.engine import ContactModel, Simulation
 
 R = 0.25e-6
+
+
+def cell_order(x: np.ndarray, L: float, cell: float) -> np.ndarray:
+    """Permutation that sorts points by the Morton (z-order) code of their cell."""
+    m = max(1, int(L // cell))
+    c = np.minimum((x / (L / m)).astype(np.int64), m - 1)
+    code = np.zeros(len(x), dtype=np.int64)
+    for bit in range(int(np.ceil(np.log2(m))) + 1):
+        for ax in range(3):
+            code |= ((c[:, ax] >> bit) & 1) << (3 * bit + ax)
+    return np.argsort(code, kind="stable")
+
+
+def random_packing(n: int, device: str, phi: float = 0.55, seed: int = 0, stages: int = 5, sort=False):
+    """Random packing by radius growth with quick-min relaxations; returns (structure, info)."""
+    from warpgel.protocols.relax import Relax
+
+    rng = np.random.default_rng(seed)
+    L = (n * 4.0 / 3.0 * np.pi * R**3 / phi) ** (1.0 / 3.0)
+    s = wg.Structure(rng.uniform(0.0, L, (n, 3)), R / stages, wg.Box.cube(L))
+    sim = Simulation(s, ContactModel(kn=100.0, ks=10.0, damping=0.7), device=device, capacity=16, contacts=12)
+    relax = Relax(mode="quickmin", force_ratio=None, overlap=2e-3, max_steps=4000, length=R)
+    steps = 0
+    for k in range(1, stages + 1):
+        sim.set_radii(np.full(n, R * k / stages))
+        steps += relax.run(sim).steps
+    c = sim.contacts()
+    ov = float(np.max(c["overlap"], initial=0.0)) / R
+    info = {"phi": phi, "generation_steps": steps, "overlap_max_r": ov, "sorted": sort}
+    x = sim.positions
+    if sort:
+        x = x[cell_order(x, L, 2 * R)]
+    return wg.Structure(x, R, s.box), info
 
 
 def packing(n: int, seed: int = 0) -> wg.Structure:
@@ -88,13 +130,18 @@ def profile(sim: Simulation, device: str, reps: int = 50) -> dict:
     return {"contact_forces": timed(forces), "integrate": timed(integrate), "rebuild": timed(sim._rebuild)}
 
 
-def bench(n: int, device: str, steps: int, chunk: int) -> dict:
-    s = packing(n)
+def bench(n: int, device: str, steps: int, chunk: int, kind: str = "random", sort: bool = False) -> dict:
+    t0 = time.perf_counter()
+    if kind == "random":
+        s, info = random_packing(n, device, sort=sort)
+    else:
+        s, info = packing(n), {"phi": None}
+    info["generation_s"] = time.perf_counter() - t0
     model = ContactModel(
         kn=100.0, ks=10.0, friction=0.3, damping=0.7, bond_normal_strength=1e-4, bond_shear_strength=1e-6
     )
     sim = Simulation(s, model, device=device, capacity=16, contacts=12)
-    nb = sim.install_bonds(tolerance=0.0)
+    nb = sim.install_bonds(tolerance=0.01 if kind == "random" else 0.0)
     sim.velocities = np.random.default_rng(1).normal(scale=1e-3, size=(sim.n, 3))
     sim.run(2 * chunk, chunk=chunk)  # compile, capture, warm up
     wp.synchronize_device(device)
@@ -106,6 +153,8 @@ def bench(n: int, device: str, steps: int, chunk: int) -> dict:
     parts = profile(sim, device) if wp.get_device(device).is_cuda else {}
     return {
         "kernel_ms": parts,
+        "packing": kind,
+        **info,
         "n": sim.n,
         "device": wdev.describe(device),
         "steps": steps,
@@ -125,16 +174,19 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[8000, 100_000, 1_000_000])
     ap.add_argument("--steps", type=int, default=None, help="timed steps (default by size)")
     ap.add_argument("--chunk", type=int, default=64, help="steps per captured CUDA graph")
+    ap.add_argument("--packing", choices=("random", "lattice"), default="random", help="see the docstring")
+    ap.add_argument("--sort", action="store_true", help="random packing: ids in Morton order of cells")
     ap.add_argument("--json", default=None, help="write results here")
     args = ap.parse_args()
     dev = wdev.resolve(args.device)
     rows = []
     for n in args.sizes:
         steps = args.steps or (2000 if wp.get_device(dev).is_cuda else 50)
-        rows.append(bench(n, dev, steps, args.chunk))
+        rows.append(bench(n, dev, steps, args.chunk, args.packing, args.sort))
         r = rows[-1]
+        name = r["packing"] + (" sorted" if r.get("sorted") else "")
         print(
-            f"N={r['n']:>9d}  {r['particle_steps_per_s']:.3e} particle-steps/s  "
+            f"{name:<14} N={r['n']:>9d}  {r['particle_steps_per_s']:.3e} particle-steps/s  "
             f"{r['bytes_per_particle']:.0f} B/particle  bonds/particle {r['bonds_per_particle']:.2f}  "
             f"contacts/particle {r['contacts_per_particle']:.2f}  "
             f"({r['steps']} steps in {r['seconds']:.2f} s, {r['rebuilds']} rebuilds) on {r['device']}",

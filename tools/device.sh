@@ -18,7 +18,9 @@ for step in "$@"; do
               python3 -m pip install -q --no-deps --no-build-isolation -e .
               python3 -c "import warp, warpgel.kernels; warp.init(); print('warp', warp.config.version)" ;;
     tests)    timeout 240 python3 -m pytest -q -m cuda -p no:cacheprovider tests 2>&1 | tail -40 | tee "$OUT/cuda_tests.log" ;;
-    bench)    timeout 180 python3 benchmarks/dem_step.py --device cuda --json "$OUT/dem_step.json" 2>&1 | tee "$OUT/dem_step.log" ;;
+    bench)    for pk in "" "--sort" "--packing lattice"; do
+                tag=$(echo "$pk" | tr -dc 'a-z'); timeout 200 python3 benchmarks/dem_step.py --device cuda $pk \
+                  --json "$OUT/dem_step${tag:+_$tag}.json" 2>&1 | grep -v '^Warp\|^Module' | tee -a "$OUT/dem_step.log"; done ;;
     pores)    timeout 60 python3 benchmarks/pore_probe.py --device cuda --json "$OUT/pore_probe.json" 2>&1 | tail -6 ;;
     vem)      timeout 300 python3 benchmarks/vem_thesis.py --device cuda --quick --n 0.5 1 --json "$OUT/vem.json" \
                 --out-dir "$OUT/vem" 2>&1 | grep -v '^Warp' | tail -20 ;;
