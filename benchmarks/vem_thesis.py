@@ -36,6 +36,7 @@ def parse(argv=None):
     p.add_argument("--overlap", type=float, default=None, help="growth relaxation overlap tolerance / r_S")
     p.add_argument("--max-steps", type=int, default=None, help="growth relaxation step cap")
     p.add_argument("--mode", default=None, help="growth relaxation mode: quickmin | descent | damped")
+    p.add_argument("--steps", type=int, default=None, help="growth relaxation: fixed steps per cycle")
     p.add_argument("--void-mass-floor", type=float, default=None)
     p.add_argument("--safety", type=float, default=None)
     p.add_argument("--stage3-dphi", type=float, default=None)
@@ -57,6 +58,7 @@ def runs(args):
             ("overlap", args.overlap),
             ("max_steps", args.max_steps),
             ("mode", args.mode),
+            ("steps", args.steps),
         )
         if v is not None
     }

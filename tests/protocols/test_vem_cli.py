@@ -64,3 +64,17 @@ def test_every_protocol_parameter_has_an_option_or_a_config_key(tmp_path):
     cfg = tmp_path / "all.toml"
     cfg.write_text("\n".join(f"{k} = 1" for k in sorted(names)))
     assert set(load_config(cfg)) == names  # every parameter is a valid config key
+
+
+def test_relax_mode_thesis_and_fixed_steps_options():
+    from warpgel.cli import build_parser
+    from warpgel.commands.vem import build
+
+    parser = build_parser()
+    args = parser.parse_args(["generate", "vem", "--ns", "60", "--relax-mode", "thesis", "--device", "cpu"])
+    vem = build(args)
+    assert vem.relax.mode == "damped" and vem.relax.steps == 8000
+    fixed = ["--relax-mode", "damped", "--relax-steps", "30"]
+    args = parser.parse_args(["generate", "vem", "--ns", "60", *fixed])
+    vem = build(args)
+    assert vem.relax.mode == "damped" and vem.relax.steps == 30

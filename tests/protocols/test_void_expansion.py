@@ -169,6 +169,35 @@ def test_thesis_eq_6_4_and_6_5_at_ns_1000(n):
     assert r["cycles_capped"] <= 0.1 * r["cycles"]
 
 
+@pytest.mark.slow
+def test_thesis_relaxation_gives_eq_6_9_beta_and_a_step_like_transition():
+    """relax="thesis" (local damping 0.7, a fixed 16 000 steps per growth step of 0.01 r_S, as
+    a PFC3D cycle count would): beta = 0.37 +- 0.06 (eq. 6.9), a step-like transition
+    (dz/dq at q_i > 40; the quasi-static minimiser gives ~10, the thesis ~84, Fig. 6.8) and
+    q_i n^(1/3), Phi_T,i in the bands of eqs. 6.4-6.5. N_S = 500: ~9 min on one core.
+    Measured (docs/vem.md): beta 0.369, dz/dq 70.5, q_i n^(1/3) 0.797, Phi_T,i 0.603."""
+    vem = VoidExpansion(ns=500, n=0.5, phi=0.4, r_v0=0.01 * RS, relax="thesis", device="cpu", seed=1)
+    assert vem.relax.mode == "damped" and vem.relax.steps == 16_000
+    r = vem.run().results
+    assert r["beta"] == pytest.approx(0.37, abs=0.06)
+    assert r["slope_i"] > 40
+    assert r["q_i_n13"] == pytest.approx(0.82, abs=0.04)
+    assert r["phi_T_i"] == pytest.approx(0.62, abs=0.02)
+
+
+def test_thesis_relaxation_preset():
+    from warpgel.protocols.void_expansion import THESIS_STEPS_PER_Q
+
+    v = VoidExpansion(ns=50, n=0.5, relax="thesis", device="cpu")
+    assert v.relax.mode == "damped" and v.relax.steps == round(THESIS_STEPS_PER_Q * 0.005) == 8000
+    v = VoidExpansion(ns=50, n=0.5, r_v0=0.02 * RS, relax={"mode": "thesis"}, device="cpu")
+    assert v.relax.steps == 32_000  # steps per unit of q growth are fixed
+    v = VoidExpansion(ns=50, n=0.5, relax={"mode": "thesis", "steps": 500}, device="cpu")
+    assert v.relax.steps == 500
+    with pytest.raises(InputError, match="relax mode"):
+        VoidExpansion(ns=50, n=0.5, relax={"mode": "pfc"}, device="cpu")
+
+
 @pytest.mark.parametrize("phi", [0.2, 0.55])
 def test_phi_s_range_of_sec_6_3_2_generates(phi):
     """Phi_S from 0.2 to 0.55 generate (coarse growth, small system: runs, not numbers)."""

@@ -39,7 +39,8 @@ OPTIONS = [
     ("--snapshot-every", "snapshot_every", int, "keep every k-th snapshot (default 1)"),
 ]
 RELAX_OPTIONS = [
-    ("--relax-mode", "mode", str, "growth relaxation: quickmin (default), descent or damped"),
+    ("--relax-mode", "mode", str, "growth relaxation: quickmin (default), descent, damped or thesis"),
+    ("--relax-steps", "steps", int, "fixed steps per growth relaxation (no stop rule)"),
     ("--relax-force-ratio", "force_ratio", float, "balanced rule tolerance (default 1e-2)"),
     ("--relax-overlap", "overlap", float, "free rule: largest overlap / r_S (default 1e-4)"),
     ("--relax-max-steps", "max_steps", int, "step cap per relaxation (default 20000)"),

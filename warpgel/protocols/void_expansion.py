@@ -61,6 +61,19 @@ DEFAULT_FINAL_RELAX = {
 }
 
 
+# Fixed-cycle damped relaxation (docs/vem.md, "Fixed-cycle damped relaxation"): what a PFC3D
+# run does (local damping alpha, a set number of cycles per growth step). It reproduces the
+# thesis' sharp transition and beta = 0.37; selected with relax="thesis" (or mode "thesis").
+# Steps per cycle scale with the growth increment: THESIS_STEPS_PER_Q steps per unit of q,
+# i.e. 8000 steps per cycle at the default r_V0 = 0.005 r_S.
+THESIS_STEPS_PER_Q = 1_600_000
+
+
+def thesis_growth_relax(dq: float) -> dict:
+    """The fixed-cycle damped growth relaxation for a growth increment dq = r_V0 / r_S."""
+    return {"mode": "damped", "steps": max(128, int(round(THESIS_STEPS_PER_Q * dq))), "check_every": 128}
+
+
 def _relax_from(value, default: dict) -> Relax:
     if isinstance(value, Relax):
         return value
@@ -112,7 +125,8 @@ class VoidExpansion:
     rho_s, rho_v : densities [kg/m^3] (rho_v default rho_s / 10). damping : alpha. friction : mu.
     eps : contact tolerance of z (d_eps = (1 + eps) 2 r_s). z_target : z* of the final structure.
     relax, relax_blowup, relax_final : Relax objects or dicts of Relax options (merged into
-        DEFAULT_GROWTH_RELAX, DEFAULT_BLOWUP_RELAX, DEFAULT_FINAL_RELAX).
+        DEFAULT_GROWTH_RELAX, DEFAULT_BLOWUP_RELAX, DEFAULT_FINAL_RELAX). relax="thesis" (or
+        mode "thesis") selects the fixed-cycle damped growth relaxation (thesis_growth_relax).
     void_mass_floor : c in m_V >= c m_S kn_V / kn_S (0 disables the floor).
     safety : time step as a fraction of the critical step. skin : neighbour skin [m]
         (default 0.2 r_s).
@@ -210,6 +224,9 @@ class VoidExpansion:
             raise InputError(f"eps (contact tolerance) must be in [0, 0.5), got {eps}")
         self.eps = float(eps)
         self.z_target = pos("z_target (z*)", z_target)
+        if relax == "thesis" or (isinstance(relax, dict) and relax.get("mode") == "thesis"):
+            extra = {k: v for k, v in relax.items() if k != "mode"} if isinstance(relax, dict) else {}
+            relax = {**thesis_growth_relax(self.r_v0 / self.r_s), **extra}  # steps override the rules
         self.relax = _relax_from(relax, DEFAULT_GROWTH_RELAX)
         self.relax_blowup = _relax_from(relax_blowup, DEFAULT_BLOWUP_RELAX)
         self.relax_final = _relax_from(relax_final, DEFAULT_FINAL_RELAX)
