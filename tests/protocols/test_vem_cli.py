@@ -78,3 +78,13 @@ def test_relax_mode_thesis_and_fixed_steps_options():
     args = parser.parse_args(["generate", "vem", "--ns", "60", *fixed])
     vem = build(args)
     assert vem.relax.mode == "damped" and vem.relax.steps == 30
+
+
+def test_config_relax_thesis_string(tmp_path):
+    from warpgel.cli import build_parser
+    from warpgel.commands.vem import build
+
+    cfg = tmp_path / "vem.toml"
+    cfg.write_text('ns = 60\nrelax = "thesis"\n')
+    vem = build(build_parser().parse_args(["generate", "vem", "--config", str(cfg), "--device", "cpu"]))
+    assert vem.relax.mode == "damped" and vem.relax.steps == 8000

@@ -196,6 +196,10 @@ def test_thesis_relaxation_preset():
     assert v.relax.steps == 500
     with pytest.raises(InputError, match="relax mode"):
         VoidExpansion(ns=50, n=0.5, relax={"mode": "pfc"}, device="cpu")
+    with pytest.raises(InputError, match="relax mode"):
+        VoidExpansion(ns=50, n=0.5, relax="pfc", device="cpu")
+    with pytest.raises(InputError, match="relax options"):
+        VoidExpansion(ns=50, n=0.5, relax=5, device="cpu")
 
 
 @pytest.mark.parametrize("phi", [0.2, 0.55])

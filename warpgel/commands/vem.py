@@ -98,7 +98,12 @@ def build(args):
         kw.pop("n")
     if args.n is not None and "nv" in kw and args.nv is None:
         kw.pop("nv")
-    relax = dict(kw.get("relax", {}))
+    relax = kw.get("relax") or {}
+    if isinstance(relax, str):
+        relax = {"mode": relax}  # relax = "thesis"
+    if not isinstance(relax, dict):
+        raise InputError(f"relax must be a table of options or a mode name, got {relax!r}")
+    relax = dict(relax)
     for _, dest, _, _ in RELAX_OPTIONS:
         v = getattr(args, "relax_" + dest)
         if v is not None:

@@ -734,6 +734,7 @@ class BrownianCoagulation:
         """Engine checkpoint + noise counter + protocol state (series so far), atomically."""
         import h5py
 
+        from .. import brownian as bd
         from ..io import checkpoint
         from ..io.atomic import atomic_path
 
@@ -744,7 +745,7 @@ class BrownianCoagulation:
                 g = f.create_group("brownian")
                 g.create_dataset("counter", data=integ.counter.numpy())
                 for term in sim.force_terms:
-                    if hasattr(term, "state"):  # BondBending history
+                    if isinstance(term, bd.BondBending):  # rigid-bond history
                         for k, v in term.state().items():
                             g.create_dataset(f"bending_{k}", data=v)
                 g.create_dataset("suspension", data=state["suspension"])

@@ -77,6 +77,8 @@ def thesis_growth_relax(dq: float) -> dict:
 def _relax_from(value, default: dict) -> Relax:
     if isinstance(value, Relax):
         return value
+    if value is not None and not isinstance(value, dict):
+        raise InputError(f"relax options must be a table of Relax options or a mode name, got {value!r}")
     d = dict(default)
     d.update(value or {})
     return Relax.from_dict(d)
@@ -224,8 +226,10 @@ class VoidExpansion:
             raise InputError(f"eps (contact tolerance) must be in [0, 0.5), got {eps}")
         self.eps = float(eps)
         self.z_target = pos("z_target (z*)", z_target)
-        if relax == "thesis" or (isinstance(relax, dict) and relax.get("mode") == "thesis"):
-            extra = {k: v for k, v in relax.items() if k != "mode"} if isinstance(relax, dict) else {}
+        if isinstance(relax, str):
+            relax = {"mode": relax}  # relax = "thesis" / "quickmin" / ...
+        if isinstance(relax, dict) and relax.get("mode") == "thesis":
+            extra = {k: v for k, v in relax.items() if k != "mode"}
             relax = {**thesis_growth_relax(self.r_v0 / self.r_s), **extra}  # steps override the rules
         self.relax = _relax_from(relax, DEFAULT_GROWTH_RELAX)
         self.relax_blowup = _relax_from(relax_blowup, DEFAULT_BLOWUP_RELAX)
