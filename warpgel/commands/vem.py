@@ -101,13 +101,9 @@ def build(args):
     relax = kw.get("relax") or {}
     if isinstance(relax, str):
         relax = {"mode": relax}  # relax = "thesis"
-    if not isinstance(relax, dict):
-        raise InputError(f"relax must be a table of options or a mode name, got {relax!r}")
-    relax = dict(relax)
-    for _, dest, _, _ in RELAX_OPTIONS:
-        v = getattr(args, "relax_" + dest)
-        if v is not None:
-            relax[dest] = v
+    if isinstance(relax, dict):  # anything else: VoidExpansion rejects it with the reason
+        flags = {dest: getattr(args, "relax_" + dest) for _, dest, _, _ in RELAX_OPTIONS}
+        relax = {**relax, **{k: v for k, v in flags.items() if v is not None}}
     if relax:
         kw["relax"] = relax
     device = kw.pop("device", None)
