@@ -4,7 +4,8 @@
         [--time-cap 2.0] [--wall-cap SECONDS] [--json out.json] [--out-dir DIR]
 
 For every final surface potential Psi0 [mV] it runs warpgel.protocols.BrownianCoagulation
-(dpH step from a stable 30 mV suspension, kappa = 1e8 1/m, Table 3.2 parameters) until one
+(dpH step from a stable 30 mV suspension, kappa = 1e8 1/m, Table 3.2 parameters; or the dI
+path, kappa rising from kappa/3 at fixed Psi0, as a step or a --ramp-time ramp) until one
 percolating cluster holds all but 0.1% of the particles, or until the simulated-time cap
 (--time-cap, seconds of coagulation) or the wall-clock cap per potential (--wall-cap). Per run
 it prints wall time, steps, particle-steps/s, the time to percolation and to one cluster, the
@@ -64,6 +65,12 @@ def main(argv=None) -> int:
     ap.add_argument("--phi", type=float, default=0.4, help="volume fraction (default 0.4)")
     ap.add_argument("--psi0", type=float, nargs="+", default=[0, 12, 13, 14, 15], help="final Psi0 [mV]")
     ap.add_argument("--path", choices=("dpH", "dI"), default="dpH", help="destabilisation path (dpH)")
+    ap.add_argument(
+        "--ramp-time",
+        type=float,
+        default=0.0,
+        help="destabilisation ramp [s] (0: step change); on the dI path kappa rises linearly from kappa/3",
+    )
     ap.add_argument("--time-cap", type=float, default=2.0, help="cap on coagulation time per run [s]")
     ap.add_argument("--wall-cap", type=float, default=None, help="cap on wall time per run [s]")
     ap.add_argument(
@@ -92,15 +99,21 @@ def main(argv=None) -> int:
     from warpgel.protocols.brownian import BrownianCoagulation
 
     dev = resolve(args.device)
-    print(f"device: {describe(dev)}; N = {args.n}, phi = {args.phi}, path = {args.path}", flush=True)
+    print(
+        f"device: {describe(dev)}; N = {args.n}, phi = {args.phi}, path = {args.path}, "
+        f"ramp {args.ramp_time:g} s",
+        flush=True,
+    )
     rows, report = [], {"device": describe(dev), "n": args.n, "phi": args.phi, "runs": []}
+    report.update(path=args.path, ramp_time=args.ramp_time)
     t_all = time.perf_counter()
     for psi in args.psi0:
         proto = BrownianCoagulation(
             n=args.n,
             phi=args.phi,
             psi0=psi * 1e-3,
-            path=args.path,
+            path=args.path if psi > 0 else "dpH",  # 0 mV has no double layer to screen
+            ramp_time=args.ramp_time,
             device=dev,
             seed=args.seed,
             max_time=args.time_cap,
