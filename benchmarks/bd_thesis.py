@@ -108,12 +108,13 @@ def main(argv=None) -> int:
     report.update(path=args.path, ramp_time=args.ramp_time)
     t_all = time.perf_counter()
     for psi in args.psi0:
+        path = args.path if psi > 0 else "dpH"  # 0 mV: no double layer to screen; a dpH step
         proto = BrownianCoagulation(
             n=args.n,
             phi=args.phi,
             psi0=psi * 1e-3,
-            path=args.path if psi > 0 else "dpH",  # 0 mV has no double layer to screen
-            ramp_time=args.ramp_time,
+            path=path,
+            ramp_time=args.ramp_time if path == args.path else 0.0,
             device=dev,
             seed=args.seed,
             max_time=args.time_cap,
