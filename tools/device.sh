@@ -33,7 +33,7 @@ for step in "$@"; do
                 --wall-cap 100 --no-progress --json "$OUT/bd.json" --out-dir "$OUT/bd" 2>&1 | grep -v '^Warp' | tail -30 ;;
     bd-aged)  timeout 580 python3 benchmarks/bd_thesis.py --device cuda --psi0 15 0 13 --time-cap 0.16 --min-time 0.16 \
                 --wall-cap 120 --no-progress --json "$OUT/bd_aged.json" --out-dir "$OUT/bd" 2>&1 | grep -v '^Warp' | tail -16 ;;
-    bd-ramp)  timeout 560 python3 benchmarks/bd_thesis.py --device cuda --path dI --ramp-time ${RAMP:-0.05} \
+    bd-ramp)  timeout 530 python3 benchmarks/bd_thesis.py --device cuda --path dI --ramp-time ${RAMP:-0.05} \
                 --psi0 12 13 14 15 --time-cap 0.4 --wall-cap 150 --no-progress --json "$OUT/bd_ramp.json" 2>&1 \
                 | grep -v '^Warp' | tail -16 ;;
     *) echo "unknown step $step" >&2; exit 2 ;;
