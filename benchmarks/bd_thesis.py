@@ -37,6 +37,11 @@ THESIS = {
     15.0: {"a": 0.538, "b": -3.76e-2, "I_ps": 0.388, "I_df": 23.7, "k": 2.8, "z": 5.2},
 }
 
+# The thesis-structure recipe (docs/brownian.md, "One rule for the thesis structures"): the dI
+# ramp and the secondary-minimum population at which the 15 mV structure has the thesis'
+# coordination z = 5.2 (the same on the dpH and dI paths at N = 8000).
+RECIPE = {"ramp_time": 0.05, "secondary_tolerance": 0.185}
+
 
 def analyse(structure, device: str, pore_points: int, seed: int = 0) -> dict:
     """Degree-of-heterogeneity measures of one structure (thesis ch. 5) and coordination."""
@@ -77,7 +82,7 @@ def main(argv=None) -> int:
         "--secondary-tolerance",
         type=float,
         default=None,
-        help="stop only when at most this fraction of contacts is in the secondary minimum (thesis ~0.07)",
+        help="stop only when at most this fraction of the physical contacts is in the secondary minimum",
     )
     ap.add_argument(
         "--rigid-bonds", action="store_true", help="bonds with bending stiffness (rigid clusters)"
@@ -92,7 +97,19 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, default=None, help="write all numbers to this JSON file")
     ap.add_argument("--out-dir", type=Path, default=None, help="write bd_<psi>mV.h5 structures here")
     ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument(
+        "--recipe",
+        choices=("thesis",),
+        default=None,
+        help="thesis: the thesis-structure recipe (docs/brownian.md): 0 mV by a dpH step, Psi0 > 0 by a "
+        f"dI ramp of {RECIPE['ramp_time']} s, stop at one cluster with at most "
+        f"{RECIPE['secondary_tolerance']} of the contacts in the secondary minimum (overrides --path, "
+        "--ramp-time, --secondary-tolerance)",
+    )
     args = ap.parse_args(argv)
+    if args.recipe == "thesis":
+        args.path, args.ramp_time = "dI", RECIPE["ramp_time"]
+        args.secondary_tolerance = RECIPE["secondary_tolerance"]
 
     from warpgel.device import describe, resolve
     from warpgel.errors import WarpgelError
@@ -105,7 +122,12 @@ def main(argv=None) -> int:
         flush=True,
     )
     rows, report = [], {"device": describe(dev), "n": args.n, "phi": args.phi, "runs": []}
-    report.update(path=args.path, ramp_time=args.ramp_time)
+    report.update(
+        path=args.path,
+        ramp_time=args.ramp_time,
+        secondary_tolerance=args.secondary_tolerance,
+        recipe=args.recipe,
+    )
     t_all = time.perf_counter()
     for psi in args.psi0:
         path = args.path if psi > 0 else "dpH"  # 0 mV: no double layer to screen; a dpH step

@@ -98,6 +98,36 @@ def test_dI_path_reaches_one_cluster():
     assert r["barrier_kT"] < 0.5  # 12 mV: Delta E about 0 kT
 
 
+def test_dI_ramp_raises_kappa_linearly_to_its_final_value():
+    proto = BrownianCoagulation(n=150, psi0=13e-3, path="dI", ramp_time=2e-3, seed=4, **FAST)
+    k0 = 1e8 / 3
+    assert proto.value_at(0.0) == pytest.approx(k0)
+    assert proto.value_at(1e-3) == pytest.approx(0.5 * (k0 + 1e8))
+    assert proto.value_at(5e-3) == pytest.approx(1e8)
+    res = proto.run()
+    t, kappa = res.series["time"], res.series["kappa"]
+    assert np.all(np.diff(kappa) >= 0) and kappa[-1] == pytest.approx(1e8)
+    # the potential is updated once per chunk (CUDA graph) from the ramp value at the chunk's
+    # start; the series records the value in force during the last chunk before each check
+    lag = proto.chunk * res.results["dt"]
+    during = (t > 0) & (t < 2e-3)
+    expect = k0 + (1e8 - k0) * (t[during] - lag) / 2e-3
+    assert during.sum() >= 5 and np.allclose(kappa[during], expect, rtol=1e-9)
+    assert res.results["converged"] == 1
+
+
+def test_secondary_tolerance_continues_until_the_well_has_emptied_enough():
+    base = dict(n=150, psi0=13e-3, seed=6, **FAST)
+    first = BrownianCoagulation(**base).run().results
+    assert first["converged"] == 1 and first["secondary_contacts_fraction"] > 0.02
+    tol = 0.5 * first["secondary_contacts_fraction"]
+    res = BrownianCoagulation(secondary_tolerance=tol, **base).run()
+    r = res.results
+    assert r["converged"] == 1 and r["secondary_contacts_fraction"] <= tol
+    assert r["coagulation_time"] > first["coagulation_time"]  # same trajectory, run on
+    assert r["bonds_per_particle"] > first["bonds_per_particle"]  # pairs left the well into bonds
+
+
 def test_min_time_and_secondary_series():
     proto = BrownianCoagulation(n=150, psi0=12e-3, seed=5, min_time=1.6e-3, **FAST)
     res = proto.run()

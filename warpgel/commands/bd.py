@@ -70,7 +70,7 @@ def register(sub):
         "--secondary-tolerance",
         type=float,
         default=None,
-        help="also require at most this fraction of contacts in the secondary minimum (thesis: ~0.07)",
+        help="also require at most this fraction of contacts in the secondary minimum (thesis recipe: 0.185)",
     )
     a("--min-time", type=float, default=None, help="coagulate at least this long [s] (default 0)")
     a(
