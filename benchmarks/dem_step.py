@@ -29,19 +29,9 @@ import warp as wp
 import warpgel as wg
 from warpgel import device as wdev
 from warpgel.engine import ContactModel, Simulation
+from warpgel.ordering import morton_order
 
 R = 0.25e-6
-
-
-def cell_order(x: np.ndarray, L: float, cell: float) -> np.ndarray:
-    """Permutation that sorts points by the Morton (z-order) code of their cell."""
-    m = max(1, int(L // cell))
-    c = np.minimum((x / (L / m)).astype(np.int64), m - 1)
-    code = np.zeros(len(x), dtype=np.int64)
-    for bit in range(int(np.ceil(np.log2(m))) + 1):
-        for ax in range(3):
-            code |= ((c[:, ax] >> bit) & 1) << (3 * bit + ax)
-    return np.argsort(code, kind="stable")
 
 
 def random_packing(n: int, device: str, phi: float = 0.55, seed: int = 0, stages: int = 5, sort=False):
@@ -62,7 +52,7 @@ def random_packing(n: int, device: str, phi: float = 0.55, seed: int = 0, stages
     info = {"phi": phi, "generation_steps": steps, "overlap_max_r": ov, "sorted": sort}
     x = sim.positions
     if sort:
-        x = x[cell_order(x, L, 2 * R)]
+        x = x[morton_order(x, s.box, 2 * R)]
     return wg.Structure(x, R, s.box), info
 
 

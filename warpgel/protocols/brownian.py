@@ -59,13 +59,20 @@ SERIES = (
 
 # ---------------------------------------------------------------------- placement and clusters
 def random_suspension(
-    n: int, phi: float, diameter: float, seed: int = 0, min_gap: float = 0.0, max_iter: int = 200000
+    n: int,
+    phi: float,
+    diameter: float,
+    seed: int = 0,
+    min_gap: float = 0.0,
+    max_iter: int = 200000,
+    spatial_order: bool = False,
 ) -> Structure:
     """N non-overlapping spheres at volume fraction phi in a periodic cube (centre gaps >= min_gap).
 
     Uniform random positions, then overlapping pairs are pushed apart along their centre line
     (half the overlap each, repeated on a Verlet list) until no pair is closer than
-    diameter + min_gap. Deterministic for a given seed.
+    diameter + min_gap. Deterministic for a given seed. spatial_order: number the particles
+    along a Morton curve of d0 cells (warpgel.ordering; GPU memory locality).
     """
     from scipy.spatial import cKDTree
 
@@ -91,7 +98,12 @@ def random_suspension(
             ov = dist < dmin
             if not ov.any():
                 if len(cKDTree(x, boxsize=L).query_pairs(dmin, output_type="ndarray")) == 0:
-                    return Structure(x, 0.5 * d, Box.cube(L))
+                    box = Box.cube(L)
+                    if spatial_order:
+                        from ..ordering import morton_order
+
+                        x = x[morton_order(x, box, d)]
+                    return Structure(x, 0.5 * d, box)
                 break
             q, dv, dist = pairs[ov], dv[ov], dist[ov]
             push = (0.51 * (dmin - dist) + 1e-6 * d)[:, None] * dv / np.maximum(dist, 1e-12 * d)[:, None]
@@ -228,7 +240,8 @@ class BrownianCoagulation:
     K/2 unless bond_shear_stiffness is set) and rolling/twisting (warpgel.brownian.BondBending,
     k_r dt / (8 pi eta a^3) = bond_stiffness_factor), so bonded clusters keep their shape;
     default False: central bonds (hinges). checkpoint: path of a resumable checkpoint written every
-    checkpoint_interval [s] of coagulation time (0: at every check).
+    checkpoint_interval [s] of coagulation time (0: at every check). spatial_order: number the
+    placed particles along a Morton curve for GPU memory locality; None = when n >= 1e5.
     """
 
     n: int = 8000
@@ -271,6 +284,7 @@ class BrownianCoagulation:
     checkpoint_interval: float = 0.0
     seed: int = 0
     device: str = "auto"
+    spatial_order: bool | None = None
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -344,6 +358,8 @@ class BrownianCoagulation:
             raise InputError(f"Hamaker constant must be finite and >= 0 J, got {self.hamaker}")
         if not (self.equilibration_time >= 0 and self.ramp_time >= 0 and self.checkpoint_interval >= 0):
             raise InputError("equilibration_time, ramp_time and checkpoint_interval must be >= 0 s")
+        if self.spatial_order is not None and not isinstance(self.spatial_order, bool | np.bool_):
+            raise InputError(f"spatial_order must be true, false or None (auto), got {self.spatial_order!r}")
         if self.secondary_tolerance is not None and not (0 <= self.secondary_tolerance < 1):
             raise InputError(f"secondary_tolerance must be in [0, 1), got {self.secondary_tolerance}")
         if not (self.min_time >= 0 and math.isfinite(self.min_time)):
@@ -500,7 +516,10 @@ class BrownianCoagulation:
         if structure is not None:
             s = structure
         else:
-            s = random_suspension(self.n, self.phi, self.diameter, self.seed)
+            from ..ordering import wants_order
+
+            order = wants_order(self.spatial_order, self.n)
+            s = random_suspension(self.n, self.phi, self.diameter, self.seed, spatial_order=order)
         sim = bd.simulation(
             s,
             dt=max(plan["dt"], plan["dt_suspension"]),

@@ -139,6 +139,8 @@ class VoidExpansion:
         kept). min_cycles_after_inflection : stage-III cycles at least. capacity, contacts :
         initial neighbour / contact table sizes (grown on demand). device, seed : Warp device
         and random seed (placement). graph : CUDA-graph capture of the step chunks (engine).
+    spatial_order : number the placed particles along a Morton curve (each kind apart) for
+        GPU memory locality; None = when N_S + N_V >= 1e5 (warpgel.ordering).
     """
 
     def __init__(
@@ -177,6 +179,7 @@ class VoidExpansion:
         device: str = "auto",
         seed: int = 0,
         graph: bool = True,
+        spatial_order: bool | None = None,
     ):
         def pos(name, v):
             if v is None or not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
@@ -274,6 +277,11 @@ class VoidExpansion:
         self.device = device
         self.graph = bool(graph)
         self.seed = int(seed)
+        from ..ordering import wants_order
+
+        if spatial_order is not None and not isinstance(spatial_order, bool | np.bool_):
+            raise InputError(f"spatial_order must be true, false or None (auto), got {spatial_order!r}")
+        self.spatial_order = wants_order(spatial_order, self.ns + self.nv)
 
     # ------------------------------------------------------------------ parameters
     @property
@@ -313,6 +321,7 @@ class VoidExpansion:
             "contacts": self.contacts,
             "box_edge": self.L,
             "seed": self.seed,
+            "spatial_order": self.spatial_order,
             "relax": self.relax.to_dict(),
             "relax_blowup": self.relax_blowup.to_dict(),
             "relax_final": self.relax_final.to_dict(),
@@ -338,7 +347,13 @@ class VoidExpansion:
         r[self.ns :] = self.r_v0
         kind = np.full(n, VOID, dtype=np.int8)
         kind[: self.ns] = STRUCTURE
-        return Structure(x, r, Box.cube(self.L), kind)
+        box = Box.cube(self.L)
+        if self.spatial_order:
+            from ..ordering import morton_order
+
+            for block in (slice(0, self.ns), slice(self.ns, n)):
+                x[block] = x[block][morton_order(x[block], box, 2.0 * self.r_s)]
+        return Structure(x, r, box, kind)
 
     def make_simulation(self, structure: Structure | None = None):
         from ..engine import ContactModel, Simulation
