@@ -39,6 +39,7 @@ def parse(argv=None):
     p.add_argument("--steps", type=int, default=None, help="growth relaxation: fixed steps per cycle")
     p.add_argument("--void-mass-floor", type=float, default=None)
     p.add_argument("--safety", type=float, default=None)
+    p.add_argument("--timestep", default=None, help="fixed | per_cycle (PFC3D-style automatic step)")
     p.add_argument("--stage3-dphi", type=float, default=None)
     p.add_argument("--no-graph", action="store_true", help="plain launches instead of CUDA graphs")
     p.add_argument("--quick", action="store_true", help="short stage III (stage3_dphi 0.05), few snapshots")
@@ -64,7 +65,7 @@ def runs(args):
     }
     if relax:
         base["relax"] = relax
-    for k in ("void_mass_floor", "safety", "stage3_dphi"):
+    for k in ("void_mass_floor", "safety", "stage3_dphi", "timestep"):
         v = getattr(args, k)
         if v is not None:
             base[k] = v

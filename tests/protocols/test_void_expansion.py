@@ -55,6 +55,25 @@ def test_void_mass_floor_keeps_the_time_step_of_the_structure():
     assert np.all(m0[sim.kinds == VOID] < 1e-5 * m_s)  # physical tiny voids: step 1e-3 smaller
 
 
+def test_per_cycle_time_step_follows_the_growing_void_masses():
+    # PFC3D-style automatic step: light stiff voids set it, and it grows as their mass grows
+    kw = dict(ns=60, n=0.5, phi=0.3, r_v0=0.05 * RS, q_max=0.3, void_mass_floor=0.0, device="cpu", seed=1)
+    kw["relax"] = {"mode": "damped", "steps": 50}
+    vem = VoidExpansion(timestep="per_cycle", **kw)
+    dts = []
+    vem.run(callback=lambda stage, cycle, sim, rec: dts.append((stage, sim.dt, sim.critical_dt())))
+    growth = np.array([(dt, crit) for stage, dt, crit in dts if stage == "growth"])
+    assert np.allclose(growth[:, 0], vem.safety * growth[:, 1], rtol=1e-12)
+    assert np.all(np.diff(growth[1:, 0]) > 0)  # heavier voids every cycle, larger step
+    # q from 0.1 to 0.3: void mass x27, the void-limited step x27^(1/2)
+    assert growth[-1, 0] / growth[1, 0] == pytest.approx(27**0.5, rel=0.02)
+    fixed = []
+    VoidExpansion(**kw).run(callback=lambda stage, cycle, sim, rec: fixed.append(sim.dt))
+    assert len(set(fixed)) == 1 and fixed[0] == growth[0, 0] < growth[-1, 0]
+    with pytest.raises(InputError, match="timestep"):
+        VoidExpansion(timestep="auto", **kw)
+
+
 def test_three_stages_of_fig_6_1(small):
     vem, res, _ = small
     s, r = res.series, res.results

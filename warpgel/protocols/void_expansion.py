@@ -139,6 +139,9 @@ class VoidExpansion:
         kept). min_cycles_after_inflection : stage-III cycles at least. capacity, contacts :
         initial neighbour / contact table sizes (grown on demand). device, seed : Warp device
         and random seed (placement). graph : CUDA-graph capture of the step chunks (engine).
+    timestep : "fixed" (default: safety x the critical step of the initial masses, kept for the
+        run) or "per_cycle" (recomputed after every radius change, as PFC3D's automatic step:
+        with void_mass_floor = 0 light, stiff voids then set a step that grows as they grow).
     spatial_order : number the placed particles along a Morton curve (each kind apart) for
         GPU memory locality; None = when N_S + N_V >= 1e5 (warpgel.ordering).
     """
@@ -179,6 +182,7 @@ class VoidExpansion:
         device: str = "auto",
         seed: int = 0,
         graph: bool = True,
+        timestep: str = "fixed",
         spatial_order: bool | None = None,
     ):
         def pos(name, v):
@@ -282,6 +286,9 @@ class VoidExpansion:
         if spatial_order is not None and not isinstance(spatial_order, bool | np.bool_):
             raise InputError(f"spatial_order must be true, false or None (auto), got {spatial_order!r}")
         self.spatial_order = wants_order(spatial_order, self.ns + self.nv)
+        if timestep not in ("fixed", "per_cycle"):
+            raise InputError(f"timestep must be 'fixed' or 'per_cycle', got {timestep!r}")
+        self.timestep = timestep
 
     # ------------------------------------------------------------------ parameters
     @property
@@ -322,6 +329,7 @@ class VoidExpansion:
             "box_edge": self.L,
             "seed": self.seed,
             "spatial_order": self.spatial_order,
+            "timestep": self.timestep,
             "relax": self.relax.to_dict(),
             "relax_blowup": self.relax_blowup.to_dict(),
             "relax_final": self.relax_final.to_dict(),
@@ -380,6 +388,14 @@ class VoidExpansion:
         sim.dt = self.safety * sim.critical_dt()
         return sim
 
+    def _grow(self, sim, radii: np.ndarray, kind: np.ndarray) -> None:
+        """New radii (and masses); under timestep = "per_cycle" a new time step from them."""
+        masses = self.masses(radii, kind)
+        if self.timestep == "per_cycle":
+            sim.set_masses(masses)  # heavier first, so the larger step stays critical-safe
+            sim.dt = self.safety * sim.critical_dt()
+        sim.set_radii(radii, masses=masses)
+
     # ------------------------------------------------------------------ run
     def run(self, *, progress: bool = False, callback=None) -> VoidExpansionResult:
         """Run the whole protocol. callback(stage, cycle, sim, record) is called after the
@@ -415,7 +431,7 @@ class VoidExpansion:
         for b in range(1, self.m + 1):
             radii[is_s] = r0 * (b + 1) if b < self.m else self.r_s
             sim = self._ensure_tables(sim)
-            sim.set_radii(radii, masses=self.masses(radii, kind))
+            self._grow(sim, radii, kind)
             do_relax(self.relax_blowup, "blowup", b)
             if callback:
                 callback("blowup", b, sim, {})
@@ -475,7 +491,7 @@ class VoidExpansion:
             cycle += 1
             radii[is_v] = self.r_v0 * (cycle + 1)
             sim = self._ensure_tables(sim)
-            sim.set_radii(radii, masses=self.masses(radii, kind))
+            self._grow(sim, radii, kind)
             res = do_relax(self.relax, "growth", cycle)
             rec = record(res)
             if callback:
