@@ -42,7 +42,9 @@ for step in "$@"; do
                 | grep -v '^Warp' | tail -16 ;;
     bd-recipe) timeout 560 python3 benchmarks/bd_thesis.py --device cuda --recipe thesis --psi0 0 12 13 14 15 \
                 --time-cap 0.5 --wall-cap 220 --no-progress --json "$OUT/bd_recipe.json" --out-dir "$OUT/bd" 2>&1 \
-                | grep -v '^Warp\|^Module' | tail -16 ;;
+                | grep -v '^Warp\|^Module' | tail -16
+              timeout 60 python3 benchmarks/bd_thesis.py --device cuda --psi0 0 --check-interval 1e-4 --no-progress \
+                --json "$OUT/bd0_fine.json" 2>&1 | grep -v '^Warp\|^Module' | tail -4 ;;
     *) echo "unknown step $step" >&2; exit 2 ;;
   esac
 done
