@@ -68,3 +68,13 @@ def test_bd_suspension_order_is_a_relabelling():
     )
     with pytest.raises(InputError):
         BrownianCoagulation(n=100, spatial_order=1).plan()
+
+
+def test_bd_run_with_spatial_order_coagulates_like_any_relabelling():
+    from warpgel.protocols.brownian import BrownianCoagulation
+
+    fast = dict(n=150, psi0=0.0, seed=1, device="cpu", equilibration_time=1e-4, check_interval=2e-4)
+    res = BrownianCoagulation(spatial_order=True, max_time=0.02, **fast).run()
+    r = res.results
+    assert r["converged"] == 1 and 3.0 < r["bonds_per_particle"] < 6.0
+    assert res.params["spatial_order"] is True

@@ -322,9 +322,9 @@ class BrownianCoagulation:
             v = getattr(self, f.name)
             if f.name in ("path", "schedule", "checkpoint", "device", "extra") or v is None:
                 continue
-            if f.name == "rigid_bonds":
+            if f.name in ("rigid_bonds", "spatial_order"):
                 if not isinstance(v, bool | np.bool_):
-                    raise InputError(f"rigid_bonds must be true or false, got {v!r}")
+                    raise InputError(f"{f.name} must be true or false, got {v!r}")
                 continue
             number(f.name, v)
         if not (isinstance(self.n, int | np.integer) and self.n >= 2):
@@ -358,8 +358,6 @@ class BrownianCoagulation:
             raise InputError(f"Hamaker constant must be finite and >= 0 J, got {self.hamaker}")
         if not (self.equilibration_time >= 0 and self.ramp_time >= 0 and self.checkpoint_interval >= 0):
             raise InputError("equilibration_time, ramp_time and checkpoint_interval must be >= 0 s")
-        if self.spatial_order is not None and not isinstance(self.spatial_order, bool | np.bool_):
-            raise InputError(f"spatial_order must be true, false or None (auto), got {self.spatial_order!r}")
         if self.secondary_tolerance is not None and not (0 <= self.secondary_tolerance < 1):
             raise InputError(f"secondary_tolerance must be in [0, 1), got {self.secondary_tolerance}")
         if not (self.min_time >= 0 and math.isfinite(self.min_time)):
