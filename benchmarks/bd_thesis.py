@@ -122,12 +122,8 @@ def main(argv=None) -> int:
         flush=True,
     )
     rows, report = [], {"device": describe(dev), "n": args.n, "phi": args.phi, "runs": []}
-    report.update(
-        path=args.path,
-        ramp_time=args.ramp_time,
-        secondary_tolerance=args.secondary_tolerance,
-        recipe=args.recipe,
-    )
+    for k in ("path", "ramp_time", "secondary_tolerance", "recipe"):
+        report[k] = getattr(args, k)
     t_all = time.perf_counter()
     for psi in args.psi0:
         path = args.path if psi > 0 else "dpH"  # 0 mV: no double layer to screen; a dpH step

@@ -390,11 +390,9 @@ class VoidExpansion:
 
     def _grow(self, sim, radii: np.ndarray, kind: np.ndarray) -> None:
         """New radii (and masses); under timestep = "per_cycle" a new time step from them."""
-        masses = self.masses(radii, kind)
+        sim.set_radii(radii, masses=self.masses(radii, kind))  # masses only grow: the old step stays safe
         if self.timestep == "per_cycle":
-            sim.set_masses(masses)  # heavier first, so the larger step stays critical-safe
             sim.dt = self.safety * sim.critical_dt()
-        sim.set_radii(radii, masses=masses)
 
     # ------------------------------------------------------------------ run
     def run(self, *, progress: bool = False, callback=None) -> VoidExpansionResult:
