@@ -45,6 +45,16 @@ def parse(argv=None):
     p.add_argument("--quick", action="store_true", help="short stage III (stage3_dphi 0.05), few snapshots")
     p.add_argument("--json", default=None, help="write all results to this JSON file")
     p.add_argument("--out-dir", default=None, help="write one .h5 run file per run here")
+    p.add_argument(
+        "--checkpoint-dir",
+        default=None,
+        help="resumable runs: each run checkpoints to DIR/<run>.ckpt.h5 and, when done, writes its "
+        "row to DIR/<run>.row.json; a rerun skips finished runs and resumes checkpointed ones",
+    )
+    p.add_argument("--checkpoint-every", type=int, default=5, help="growth cycles between checkpoints")
+    p.add_argument(
+        "--wall-limit", type=float, default=None, help="pause (checkpoint) all runs after this many s"
+    )
     return p.parse_args(argv)
 
 
@@ -94,21 +104,46 @@ def runs(args):
 
 def main(argv=None) -> int:
     args = parse(argv)
+    from warpgel.errors import RunPaused
+    from warpgel.io.atomic import atomic_path
     from warpgel.protocols.void_expansion import VoidExpansion
 
+    if args.wall_limit is not None and not args.checkpoint_dir:
+        raise SystemExit("--wall-limit needs --checkpoint-dir")
     rows = []
     t_all = time.perf_counter()
     for label, kw in runs(args):
-        vem = VoidExpansion(**kw, device=args.device, graph=not args.no_graph)
-        res = vem.run(progress=False)
+        tag = label.replace(" ", "_").replace("=", "")
+        ck = done = None
+        if args.checkpoint_dir:
+            ck = Path(args.checkpoint_dir) / f"{tag}.ckpt.h5"
+            done = ck.with_name(f"{tag}.row.json")
+            if done.exists():
+                rows.append(json.loads(done.read_text()))
+                print(f"{label:28s} done earlier: q_i={rows[-1]['q_i']}", flush=True)
+                continue
+        left = None if args.wall_limit is None else args.wall_limit - (time.perf_counter() - t_all)
+        if left is not None and left <= 0:
+            print(f"{label:28s} not started (wall limit)", flush=True)
+            continue
+        try:
+            if ck is not None and ck.exists():
+                res = VoidExpansion.resume(ck, device=args.device, wall_limit_s=left)
+            else:
+                extra = {"checkpoint": str(ck), "checkpoint_every": args.checkpoint_every} if ck else {}
+                vem = VoidExpansion(**kw, device=args.device, graph=not args.no_graph, **extra)
+                res = vem.run(progress=False, wall_limit_s=left)
+        except RunPaused as e:
+            print(f"{label:28s} paused: {e}", flush=True)
+            continue
         r = res.results
-        n_particles = vem.ns + vem.nv
+        n_particles = r["ns"] + r["nv"]
         row = {
             "label": label,
             **{k: (v if not isinstance(v, dict) else None) for k, v in kw.items() if k != "relax"},
             "relax": kw.get("relax"),
-            "n": vem.n,
-            "nv": vem.nv,
+            "n": r["n"],
+            "nv": r["nv"],
             **{
                 k: r.get(k)
                 for k in (
@@ -140,6 +175,9 @@ def main(argv=None) -> int:
             "device": res.device,
         }
         rows.append(row)
+        if done is not None:
+            with atomic_path(done) as tmp:
+                tmp.write_text(json.dumps(row, default=str))
         if args.out_dir:
             Path(args.out_dir).mkdir(parents=True, exist_ok=True)
             res.write(Path(args.out_dir) / (label.replace(" ", "_").replace("=", "") + ".h5"))

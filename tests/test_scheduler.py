@@ -227,3 +227,29 @@ methods = "coordination,clusters"
     rep = json.loads((tmp_path / "out" / "report.json").read_text())
     assert rep["clusters"]["percolating"] is True or any(rep["clusters"]["percolating"])
     assert rep["coordination"]["mean"] > 2.0
+
+
+def test_vem_stage_killed_mid_growth_resumes_from_its_checkpoint(tmp_path, monkeypatch):
+    """A vem stage interrupted during growth leaves <output>.ckpt.h5; the next `run` resumes
+    it (same stage parameters) instead of starting over, and removes it when done."""
+    from warpgel.errors import RunPaused
+    from warpgel.protocols import VoidExpansion
+
+    toml = tmp_path / "p.toml"
+    toml.write_text(
+        '[pipeline]\nout_dir = "o"\nseed = 4\n[[stage]]\ntype = "vem"\noutput = "v.h5"\n'
+        "[stage.params]\nns = 60\nn = 0.5\nr_v0 = 1.25e-8\nq_max = 0.3\n"
+    )
+    ck = tmp_path / "o" / "v.ckpt.h5"
+    kw = dict(ns=60, n=0.5, r_v0=1.25e-8, q_max=0.3, device="cpu", seed=4)
+    with pytest.raises(RunPaused):  # the "killed" first attempt
+        VoidExpansion(**kw, checkpoint=str(ck)).run(wall_limit_s=0.0)
+    calls = []
+    real = VoidExpansion.resume.__func__
+    spy = classmethod(lambda c, *a, **k: calls.append(1) or real(c, *a, **k))
+    monkeypatch.setattr(VoidExpansion, "resume", spy)
+    assert main(["run", str(toml), "--device", "cpu", "--no-progress"]) == 0
+    assert calls == [1] and not ck.exists()
+    ref = VoidExpansion(**kw).run()
+    d = hdf5.read(tmp_path / "o" / "v.h5")
+    assert np.array_equal(d["structure"].positions, ref.structure.positions)

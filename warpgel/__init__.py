@@ -2,7 +2,7 @@
 
 from ._version import __version__
 from .box import Box
-from .errors import CapacityError, DivergenceError, FileFormatError, InputError, WarpgelError
+from .errors import CapacityError, DivergenceError, FileFormatError, InputError, RunPaused, WarpgelError
 from .structure import STRUCTURE, VOID, WALL, Structure
 
 
@@ -29,6 +29,7 @@ __all__ = [
     "DivergenceError",
     "FileFormatError",
     "InputError",
+    "RunPaused",
     "Simulation",
     "Structure",
     "WarpgelError",

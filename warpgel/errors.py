@@ -19,3 +19,11 @@ class DivergenceError(WarpgelError, RuntimeError):
 
 class FileFormatError(WarpgelError, ValueError):
     """A file is malformed, truncated or of an unknown format."""
+
+
+class RunPaused(WarpgelError):
+    """A run reached its wall-time limit and wrote a checkpoint to resume from."""
+
+    def __init__(self, message: str, checkpoint=None):
+        super().__init__(message)
+        self.checkpoint = checkpoint

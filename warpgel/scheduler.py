@@ -248,6 +248,7 @@ def _stage_vem(ctx: Context, params: dict, output: Path) -> StageOutput:
 
     p = dict(params)
     device, seed = _split(p, ctx)
+    ck = Path(p.setdefault("checkpoint", str(output.with_name(output.stem + ".ckpt.h5"))))
     try:
         vem = VoidExpansion(**p, device=device, seed=seed)
     except TypeError as e:
@@ -256,8 +257,13 @@ def _stage_vem(ctx: Context, params: dict, output: Path) -> StageOutput:
     def cb(kind, cycle, sim, record):
         ctx.emit(kind, cycle, sim, record)
 
-    res = vem.run(progress=ctx.progress, callback=cb)
+    # a stage killed mid-growth continues from its checkpoint (if it was the same stage)
+    if ck.exists() and VoidExpansion.checkpoint_args(ck) == vem.args():
+        res = VoidExpansion.resume(ck, progress=ctx.progress, callback=cb)
+    else:
+        res = vem.run(progress=ctx.progress, callback=cb)
     res.write(output)
+    ck.unlink(missing_ok=True)
     r = res.results
     return StageOutput(output, res.structure, {k: r.get(k) for k in ("q_i", "z_i", "phi_T_i", "z_final")})
 

@@ -88,3 +88,16 @@ def test_config_relax_thesis_string(tmp_path):
     cfg.write_text('ns = 60\nrelax = "thesis"\n')
     vem = build(build_parser().parse_args(["generate", "vem", "--config", str(cfg), "--device", "cpu"]))
     assert vem.relax.mode == "damped" and vem.relax.steps == 8000
+
+
+def test_wall_limit_pauses_with_exit_3_and_resume_finishes(tmp_path, capsys):
+    ck, out, ref = tmp_path / "ck.h5", tmp_path / "v.h5", tmp_path / "ref.h5"
+    assert main(["generate", "vem", *TINY, "-o", str(ref)]) == 0
+    args = ["generate", "vem", *TINY, "--checkpoint", str(ck), "--wall-limit", "0", "-o", str(out)]
+    assert main(args) == 3
+    assert "paused" in capsys.readouterr().out and ck.exists() and not out.exists()
+    assert main(["generate", "vem", "--resume", str(ck), "--no-progress", "-o", str(out)]) == 0
+    a, b = hdf5.read(out), hdf5.read(ref)
+    assert a["results"]["cycles"] == b["results"]["cycles"]
+    assert (a["structure"].positions == b["structure"].positions).all()
+    assert main(["generate", "vem", "--resume", str(tmp_path / "none.h5"), "-o", str(out)]) == 2

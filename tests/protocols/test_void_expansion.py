@@ -152,6 +152,66 @@ def test_cpu_reproducible_with_a_seed():
     assert not np.array_equal(a.snapshots["00000"]["positions"], c.snapshots["00000"]["positions"])
 
 
+@pytest.mark.parametrize("relax", [None, {"mode": "damped", "steps": 300}])
+def test_checkpoint_pause_and_resume_are_bit_identical(tmp_path, relax):
+    """A run paused at its wall-time limit (RunPaused, checkpoint written atomically) and
+    resumed, twice, ends exactly where the uninterrupted run does: the engine state, the
+    velocities of the relaxation (quickmin or damped), the series and the snapshots."""
+    from warpgel.errors import RunPaused
+
+    kw = dict(ns=60, n=0.5, r_v0=0.05 * RS, q_max=0.45, device="cpu", seed=5, relax=relax)
+    full = VoidExpansion(**kw).run()
+    ck = tmp_path / "vem.ckpt.h5"
+    with pytest.raises(RunPaused) as e:
+        VoidExpansion(**kw, checkpoint=str(ck), checkpoint_every=100).run(wall_limit_s=0.0)
+    assert e.value.checkpoint == str(ck) and ck.exists()
+    with pytest.raises(RunPaused):  # one more cycle, then pause again
+        VoidExpansion.resume(ck, wall_limit_s=0.0)
+    res = VoidExpansion.resume(ck)
+    assert res.results["cycles"] == full.results["cycles"] and res.results["cycles"] > 3
+    assert res.results["steps_total"] == full.results["steps_total"]
+    for k in ("q", "z", "strain_energy", "kinetic_energy", "relax_steps", "step"):
+        assert np.array_equal(res.series[k], full.series[k]), k
+    assert res.snapshots.keys() == full.snapshots.keys()
+    for k in full.snapshots:
+        assert np.array_equal(res.snapshots[k]["positions"], full.snapshots[k]["positions"]), k
+    assert np.array_equal(res.structure.positions, full.structure.positions)
+    assert np.array_equal(res.structure.bonds, full.structure.bonds)
+    for k in ("q_i", "z_final", "overlap_max"):
+        a, b = res.results.get(k), full.results.get(k)
+        assert a == b or (a != a and b != b), k  # equal, or both NaN
+
+
+def test_checkpoint_every_k_cycles_and_bad_checkpoints(tmp_path):
+    import h5py
+
+    from warpgel.errors import FileFormatError
+
+    ck = tmp_path / "ck.h5"
+    kw = dict(ns=60, n=0.5, r_v0=0.05 * RS, q_max=0.45, device="cpu", seed=5)
+    res = VoidExpansion(**kw, checkpoint=str(ck), checkpoint_every=3).run()
+    with h5py.File(ck, "r") as f:
+        cycle = __import__("json").loads(f["void_expansion"].attrs["state"])["cycle"]
+        assert f["void_expansion/positions"].shape == (cycle + 1, 90, 3)
+    assert cycle % 3 == 0 and 0 < cycle < res.results["cycles"]
+    assert not list(tmp_path.glob(".*tmp"))  # atomic writes leave no temporary files
+    # resuming the last checkpoint with a larger cap grows further
+    longer = VoidExpansion.resume(ck, q_max=0.6)
+    assert longer.results["cycles"] > res.results["cycles"]
+    with pytest.raises(InputError, match="checkpoint"):
+        VoidExpansion(**kw).run(wall_limit_s=10.0)
+    with pytest.raises(InputError, match="checkpoint_every"):
+        VoidExpansion(**kw, checkpoint=str(ck), checkpoint_every=0)
+    bad = tmp_path / "bad.h5"
+    bad.write_bytes(b"not an hdf5 file")
+    with pytest.raises(FileFormatError):
+        VoidExpansion.resume(bad)
+    with h5py.File(tmp_path / "empty.h5", "w"):
+        pass
+    with pytest.raises(FileFormatError, match="void expansion checkpoint"):
+        VoidExpansion.resume(tmp_path / "empty.h5")
+
+
 @pytest.mark.parametrize(
     "kw,match",
     [

@@ -37,6 +37,8 @@ OPTIONS = [
     ("--q-max", "q_max", float, "stop growth at this q = r_V / r_S (overrides --phi-total-max)"),
     ("--stage3-dphi", "stage3_dphi", float, "grow until Phi_T - Phi_T,i reaches this (default 0.1)"),
     ("--snapshot-every", "snapshot_every", int, "keep every k-th snapshot (default 1)"),
+    ("--checkpoint", "checkpoint", str, "write a resumable checkpoint to this file"),
+    ("--checkpoint-every", "checkpoint_every", int, "growth cycles between checkpoints (default 10)"),
 ]
 RELAX_OPTIONS = [
     ("--relax-mode", "mode", str, "growth relaxation: quickmin (default), descent, damped or thesis"),
@@ -59,6 +61,12 @@ def register(sub):
     p.add_argument("--config", default=None, help="TOML file with VoidExpansion parameters")
     p.add_argument("-o", "--output", default="vem.h5", help="output HDF5 file (default vem.h5)")
     p.add_argument("--rerun", default=None, help="also write a Rerun recording (needs warpgel.viz)")
+    p.add_argument(
+        "--resume", default=None, help="continue the run of this checkpoint (options given: overrides)"
+    )
+    p.add_argument(
+        "--wall-limit", type=float, default=None, help="checkpoint and stop (exit 3) after this many s"
+    )
     for opt, dest, typ, hlp in OPTIONS:
         p.add_argument(opt, dest=dest, type=typ, default=None, help=hlp)
     for opt, dest, typ, hlp in RELAX_OPTIONS:
@@ -117,7 +125,10 @@ def build(args):
 
 
 def run(args) -> int:
-    vem = build(args)
+    from ..errors import InputError, RunPaused
+    from ..protocols.void_expansion import VoidExpansion
+
+    vem = None if args.resume else build(args)
     callback = None
     rec = None
     if args.rerun:
@@ -128,13 +139,35 @@ def run(args) -> int:
         def callback(kind, cycle, sim, record):
             rec(Event("vem", kind, cycle, sim, record))
 
-    res = vem.run(progress=not args.no_progress, callback=callback)
-    if rec is not None:
-        rec.close()
+    try:
+        if vem is None:
+            from pathlib import Path
+
+            if not Path(args.resume).exists():
+                raise InputError(f"checkpoint {args.resume} not found")
+            changes = {d: getattr(args, d) for _, d, _, _ in OPTIONS if getattr(args, d) is not None}
+            device = None if args.device == "auto" else args.device
+            res = VoidExpansion.resume(
+                args.resume,
+                progress=not args.no_progress,
+                callback=callback,
+                wall_limit_s=args.wall_limit,
+                device=device,
+                **changes,
+            )
+        else:
+            res = vem.run(progress=not args.no_progress, callback=callback, wall_limit_s=args.wall_limit)
+    except RunPaused as e:
+        print(f"paused: {e}")
+        return 3
+    finally:
+        if rec is not None:
+            rec.close()
     out = res.write(args.output)
     r = res.results
+    p = res.params
     print(
-        f"VEM N_S={vem.ns} N_V={vem.nv} Phi_S={vem.phi}: q_i={r.get('q_i', float('nan')):.4f} "
+        f"VEM N_S={p['ns']} N_V={p['nv']} Phi_S={p['phi']}: q_i={r.get('q_i', float('nan')):.4f} "
         f"(q_i n^1/3={r.get('q_i_n13', float('nan')):.3f}), Phi_T,i={r.get('phi_T_i', float('nan')):.3f}, "
         f"z_i={r.get('z_i', float('nan')):.2f}, z_final={r['z_final']:.2f}, "
         f"max overlap {100 * r['overlap_max_rel']:.2f}% d_S, {r['cycles']} cycles "

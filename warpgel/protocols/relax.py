@@ -228,9 +228,11 @@ class QuickMinIntegrator:
 _HOOKS = {"descent": DescentIntegrator, "quickmin": QuickMinIntegrator}
 
 
-def use_mode(sim, mode: str) -> None:
+def use_mode(sim, mode: str, zero_velocities: bool = True) -> None:
     """Install the integrator hook of a relaxation mode on `sim` (kept until replaced).
-    "damped" removes a hook installed here; a foreign integrator is never replaced."""
+    "damped" removes a hook installed here; a foreign integrator is never replaced. A newly
+    installed hook zeroes the velocities unless zero_velocities is False (resuming a run that
+    had it installed)."""
     cur = sim.integrator
     ours = isinstance(cur, DescentIntegrator | QuickMinIntegrator)
     if cur is not None and not ours:
@@ -242,7 +244,8 @@ def use_mode(sim, mode: str) -> None:
         return
     if not isinstance(cur, _HOOKS[mode]):
         sim.integrator = _HOOKS[mode]()
-        sim.zero_velocities()
+        if zero_velocities:
+            sim.zero_velocities()
 
 
 @dataclass(frozen=True)

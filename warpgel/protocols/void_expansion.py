@@ -24,6 +24,7 @@ Choices where the thesis is silent (docs/vem.md gives the reasons and the checks
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -32,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from ..box import Box
-from ..errors import InputError
+from ..errors import FileFormatError, InputError, RunPaused
 from ..structure import STRUCTURE, VOID, Structure
 from .relax import Relax, RelaxResult, measure
 
@@ -82,6 +83,36 @@ def _relax_from(value, default: dict) -> Relax:
     d = dict(default)
     d.update(value or {})
     return Relax.from_dict(d)
+
+
+SERIES = (
+    "q",
+    "z",
+    "strain_energy",
+    "phi_total",
+    "relax_steps",
+    "relax_capped",
+    "force_ratio",
+    "kinetic_energy",
+    "mean_overlap",
+    "max_overlap",
+    "contacts_per_particle",
+    "step",
+)
+
+
+@dataclass
+class _Growth:
+    """State of the growth stage (what a checkpoint holds besides the engine state)."""
+
+    sim: object
+    radii: np.ndarray  # current radii of all particles [m]
+    series: dict  # SERIES key -> list, one entry per recorded cycle
+    relax_log: list
+    positions: list = field(default_factory=list)  # snapshot k: positions before growth k + 1
+    cycle: int = 0
+    q_est: dict | None = None  # the online stop rule's last estimate
+    wall_before: float = 0.0  # wall time [s] of the run before this process took it over
 
 
 @dataclass
@@ -144,6 +175,10 @@ class VoidExpansion:
         with void_mass_floor = 0 light, stiff voids then set a step that grows as they grow).
     spatial_order : number the placed particles along a Morton curve (each kind apart) for
         GPU memory locality; None = when N_S + N_V >= 1e5 (warpgel.ordering).
+    checkpoint, checkpoint_every : write a resumable checkpoint (HDF5, atomically) to this
+        path every checkpoint_every growth cycles; VoidExpansion.resume(path) continues the
+        run, bit-identically on the same device type. run(wall_limit_s=...) checkpoints and
+        raises RunPaused once the wall time passes the limit (for runs longer than one job).
     """
 
     def __init__(
@@ -184,7 +219,14 @@ class VoidExpansion:
         graph: bool = True,
         timestep: str = "fixed",
         spatial_order: bool | None = None,
+        checkpoint: str | None = None,
+        checkpoint_every: int = 10,
     ):
+        # the constructor arguments, for resume(): Relax objects as their option tables
+        self._args = {
+            k: (v.to_dict() if isinstance(v, Relax) else v) for k, v in locals().items() if k != "self"
+        }
+
         def pos(name, v):
             if v is None or not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise InputError(f"{name} must be a finite number > 0, got {v!r}")
@@ -289,6 +331,10 @@ class VoidExpansion:
         if timestep not in ("fixed", "per_cycle"):
             raise InputError(f"timestep must be 'fixed' or 'per_cycle', got {timestep!r}")
         self.timestep = timestep
+        self.checkpoint = None if checkpoint is None else str(checkpoint)
+        if not isinstance(checkpoint_every, int | np.integer) or checkpoint_every < 1:
+            raise InputError(f"checkpoint_every must be an integer >= 1 (cycles), got {checkpoint_every!r}")
+        self.checkpoint_every = int(checkpoint_every)
 
     # ------------------------------------------------------------------ parameters
     @property
@@ -395,105 +441,188 @@ class VoidExpansion:
             sim.dt = self.safety * sim.critical_dt()
 
     # ------------------------------------------------------------------ run
-    def run(self, *, progress: bool = False, callback=None) -> VoidExpansionResult:
+    def run(
+        self, *, progress: bool = False, callback=None, wall_limit_s: float | None = None
+    ) -> VoidExpansionResult:
         """Run the whole protocol. callback(stage, cycle, sim, record) is called after the
         blow-up (stage "blowup", cycle = blow-up step) and after every growth cycle (stage
-        "growth"); a record is the dict of that cycle's series values."""
-        from ..analysis import inflection as infl
-
+        "growth"); a record is the dict of that cycle's series values. wall_limit_s [s]:
+        after the growth cycle that passes it, write the checkpoint and raise RunPaused."""
+        if wall_limit_s is not None and self.checkpoint is None:
+            raise InputError("wall_limit_s needs a checkpoint path to pause to")
         t0 = time.perf_counter()
         sim = self.make_simulation()
         kind = sim.kinds
         is_s = kind == STRUCTURE
-        is_v = kind == VOID
         radii = sim.radii
         r0 = self.r_s / (self.m + 1)
         relax_log: list[dict] = []
-        bar = None
-        if progress:
-            from tqdm import tqdm
-
-            bar = tqdm(
-                total=self.m + int(math.ceil(self.q_max / (self.r_v0 / self.r_s))),
-                desc="vem",
-                unit="cycle",
-                dynamic_ncols=True,
-            )
-
-        def do_relax(relax: Relax, stage: str, cycle: int) -> RelaxResult:
-            res = relax.run(sim)
-            relax_log.append({"stage": stage, "cycle": cycle, **res.to_dict()})
-            return res
+        bar = self._progress(progress, done=0)
 
         # Step 2: blow-up of the structure particles
         for b in range(1, self.m + 1):
             radii[is_s] = r0 * (b + 1) if b < self.m else self.r_s
             sim = self._ensure_tables(sim)
             self._grow(sim, radii, kind)
-            do_relax(self.relax_blowup, "blowup", b)
+            res = self.relax_blowup.run(sim)
+            relax_log.append({"stage": "blowup", "cycle": b, **res.to_dict()})
             if callback:
                 callback("blowup", b, sim, {})
             if bar is not None:
                 bar.update(1)
         radii[is_s] = self.r_s
 
-        series: dict[str, list] = {
-            k: []
-            for k in (
-                "q",
-                "z",
-                "strain_energy",
-                "phi_total",
-                "relax_steps",
-                "relax_capped",
-                "force_ratio",
-                "kinetic_energy",
-                "mean_overlap",
-                "max_overlap",
-                "contacts_per_particle",
-                "step",
-            )
-        }
-        positions: list[np.ndarray] = []
-        stopped_by = "q_max"
-        q_est = None
-
-        def record(res: RelaxResult | None) -> dict:
-            st = res.state if res is not None else measure(sim)
-            q = float(radii[is_v][0] / self.r_s)
-            rec = {
-                "q": q,
-                "z": sim.coordination(tolerance=self.eps, kinds=(STRUCTURE,)),
-                "strain_energy": st.strain_energy,
-                "phi_total": float(infl.phi_total(q, self.phi, self.n)),
-                "relax_steps": res.steps if res is not None else 0,
-                "relax_capped": int(res.hit_cap) if res is not None else 0,
-                "force_ratio": st.force_ratio,
-                "kinetic_energy": st.kinetic_energy,
-                "mean_overlap": st.mean_overlap,
-                "max_overlap": st.max_overlap,
-                "contacts_per_particle": st.contacts_per_particle,
-                "step": sim.step_count,
-            }
-            for k, v in rec.items():
-                series[k].append(v)
-            positions.append(sim.positions)
-            return rec
-
-        rec = record(None)  # cycle 0: after the blow-up, voids at r_v0
+        g = _Growth(sim=sim, radii=radii, series={k: [] for k in SERIES}, relax_log=relax_log)
+        rec = self._record(g, None)  # cycle 0: after the blow-up, voids at r_v0
         if callback:
             callback("growth", 0, sim, rec)
-        cycle = 0
+        return self._growth(g, t0, bar, callback, wall_limit_s)
+
+    @classmethod
+    def resume(
+        cls,
+        path,
+        *,
+        progress: bool = False,
+        callback=None,
+        wall_limit_s: float | None = None,
+        device: str | None = None,
+        **changes,
+    ) -> VoidExpansionResult:
+        """Continue a run from the checkpoint it wrote (`checkpoint` / `checkpoint_every`).
+
+        changes: constructor arguments to override (e.g. q_max, stage3_dphi, checkpoint).
+        Without changes, on the same device type, the result is bit-identical to the
+        uninterrupted run's (wall times aside)."""
+        import h5py
+
+        from ..io import checkpoint
+        from .relax import use_mode
+
+        t0 = time.perf_counter()
+        path = Path(path)
+        try:
+            with h5py.File(path, "r") as f:
+                v = f["void_expansion"]
+                args = json.loads(v.attrs["protocol"])
+                st = json.loads(v.attrs["state"])
+                series = {k: list(np.asarray(v["series"][k])) for k in SERIES}
+                positions = list(np.asarray(v["positions"]))
+        except (OSError, KeyError, ValueError) as e:
+            raise FileFormatError(f"{path}: not a void expansion checkpoint ({e})") from None
+        args.update(changes)
+        if device is not None:
+            args["device"] = device
+        args.setdefault("checkpoint", str(path))
+        self = cls(**args)
+        sim = checkpoint.load(path, device=self.device, graph=self.graph)
+        use_mode(sim, self.relax.mode, zero_velocities=False)  # the hook the interrupted run had
+        g = _Growth(
+            sim=sim,
+            radii=sim.radii,
+            series=series,
+            relax_log=st["relax_log"],
+            positions=positions,
+            cycle=int(st["cycle"]),
+            q_est=st["q_est"],
+            wall_before=float(st["wall"]),
+        )
+        bar = self._progress(progress, done=self.m + g.cycle)
+        return self._growth(g, t0, bar, callback, wall_limit_s)
+
+    def args(self) -> dict:
+        """The constructor arguments, JSON-normalised (what a checkpoint stores)."""
+        from ..io.hdf5 import _json_default
+
+        return json.loads(json.dumps(self._args, default=_json_default))
+
+    @staticmethod
+    def checkpoint_args(path) -> dict | None:
+        """The constructor arguments stored in a checkpoint; None if it is not readable."""
+        import h5py
+
+        try:
+            with h5py.File(path, "r") as f:
+                return json.loads(f["void_expansion"].attrs["protocol"])
+        except (OSError, KeyError, ValueError):
+            return None
+
+    def save_checkpoint(self, g: _Growth, wall: float) -> Path:
+        """Engine checkpoint + protocol state (series, snapshots, relax log), atomically."""
+        import h5py
+
+        from ..io import checkpoint
+        from ..io.atomic import atomic_path
+        from ..io.hdf5 import _json_default
+
+        path = Path(self.checkpoint)
+        with atomic_path(path) as tmp:
+            checkpoint.save(tmp, g.sim, params={"void_expansion": self.params()})
+            with h5py.File(tmp, "a") as f:
+                v = f.create_group("void_expansion")
+                v.attrs["protocol"] = json.dumps(self.args())
+                v.attrs["state"] = json.dumps(
+                    {"cycle": g.cycle, "q_est": g.q_est, "wall": wall, "relax_log": g.relax_log},
+                    default=_json_default,
+                )
+                s = v.create_group("series")
+                for k, vals in g.series.items():
+                    s.create_dataset(k, data=np.asarray(vals))
+                v.create_dataset("positions", data=np.stack(g.positions))
+        return path
+
+    def _progress(self, progress: bool, done: int):
+        if not progress:
+            return None
+        from tqdm import tqdm
+
+        total = self.m + int(math.ceil(self.q_max / (self.r_v0 / self.r_s)))
+        return tqdm(total=total, initial=done, desc="vem", unit="cycle", dynamic_ncols=True)
+
+    def _record(self, g: _Growth, res: RelaxResult | None) -> dict:
+        """Append the state after a growth relaxation (or the blow-up) to the series and
+        store the positions (snapshot g.cycle)."""
+        from ..analysis import inflection as infl
+
+        sim = g.sim
+        st = res.state if res is not None else measure(sim)
+        q = float(g.radii[sim.kinds == VOID][0] / self.r_s)
+        rec = {
+            "q": q,
+            "z": sim.coordination(tolerance=self.eps, kinds=(STRUCTURE,)),
+            "strain_energy": st.strain_energy,
+            "phi_total": float(infl.phi_total(q, self.phi, self.n)),
+            "relax_steps": res.steps if res is not None else 0,
+            "relax_capped": int(res.hit_cap) if res is not None else 0,
+            "force_ratio": st.force_ratio,
+            "kinetic_energy": st.kinetic_energy,
+            "mean_overlap": st.mean_overlap,
+            "max_overlap": st.max_overlap,
+            "contacts_per_particle": st.contacts_per_particle,
+            "step": sim.step_count,
+        }
+        for k, v in rec.items():
+            g.series[k].append(v)
+        g.positions.append(sim.positions)
+        return rec
+
+    def _growth(self, g: _Growth, t0: float, bar, callback, wall_limit_s) -> VoidExpansionResult:
+        """Steps 3-4 from g.cycle on (grow, relax, record, stop rule, checkpoints), then the
+        analysis and the final structure."""
+        kind = g.sim.kinds
+        is_v = kind == VOID
+        stopped_by = "q_max"
         while True:
-            # Step 3: grow every void by r_v0 (snapshot `cycle` was stored by record()), relax
-            cycle += 1
-            radii[is_v] = self.r_v0 * (cycle + 1)
-            sim = self._ensure_tables(sim)
-            self._grow(sim, radii, kind)
-            res = do_relax(self.relax, "growth", cycle)
-            rec = record(res)
+            # Step 3: grow every void by r_v0 (snapshot `cycle` was stored by _record()), relax
+            g.cycle += 1
+            g.radii[is_v] = self.r_v0 * (g.cycle + 1)
+            g.sim = self._ensure_tables(g.sim)
+            self._grow(g.sim, g.radii, kind)
+            res = self.relax.run(g.sim)
+            g.relax_log.append({"stage": "growth", "cycle": g.cycle, **res.to_dict()})
+            rec = self._record(g, res)
             if callback:
-                callback("growth", cycle, sim, rec)
+                callback("growth", g.cycle, g.sim, rec)
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(q=f"{rec['q']:.3f}", z=f"{rec['z']:.2f}", steps=res.steps)
@@ -501,15 +630,36 @@ class VoidExpansion:
             if rec["q"] >= self.q_max - 1e-12:
                 stopped_by = "q_max"
                 break
-            q_est = self._stage3_reached(series, q_est)
-            if q_est is not None and q_est.get("stop"):
+            g.q_est = self._stage3_reached(g.series, g.q_est)
+            if g.q_est is not None and g.q_est.get("stop"):
                 stopped_by = "stage3"
                 break
+            paused = wall_limit_s is not None and time.perf_counter() - t0 >= wall_limit_s
+            if self.checkpoint is not None and (paused or g.cycle % self.checkpoint_every == 0):
+                self.save_checkpoint(g, g.wall_before + time.perf_counter() - t0)
+            if paused:
+                if bar is not None:
+                    bar.close()
+                raise RunPaused(
+                    f"wall-time limit {wall_limit_s:g} s reached after growth cycle {g.cycle} "
+                    f"(q = {rec['q']:.4f}); resume from {self.checkpoint}",
+                    checkpoint=self.checkpoint,
+                )
         if bar is not None:
             bar.close()
-        growth_wall = time.perf_counter() - t0
+        return self._finish(g, t0, stopped_by)
+
+    def _finish(self, g: _Growth, t0: float, stopped_by: str) -> VoidExpansionResult:
+        """Step 5 (inflection analysis) and Step 6 (final structure), and the result."""
+        from ..analysis import inflection as infl
+        from ..device import describe
+
+        sim = g.sim
+        kind = sim.kinds
+        is_v = kind == VOID
+        growth_wall = g.wall_before + time.perf_counter() - t0
         growth_steps = sim.step_count
-        arrays = {k: np.asarray(v) for k, v in series.items()}
+        arrays = {k: np.asarray(v) for k, v in g.series.items()}
 
         # Step 5: inflection analysis
         results: dict = {"n": self.n, "ns": self.ns, "nv": self.nv, "phi": self.phi}
@@ -522,32 +672,30 @@ class VoidExpansion:
 
         # Step 6: final structure from the snapshot with z closest to z*
         k_star = int(np.argmin(np.abs(arrays["z"] - self.z_target)))
-        final, fin = self._final_structure(positions[k_star], relax_log)
+        final, fin = self._final_structure(g.positions[k_star], g.relax_log)
         results.update(fin)
         results.update(
             final_snapshot=k_star,
             z_snapshot=float(arrays["z"][k_star]),
             q_snapshot=float(arrays["q"][k_star]),
-            cycles=cycle,
+            cycles=g.cycle,
             cycles_capped=int(arrays["relax_capped"].sum()),
-            blowup_capped=int(sum(1 for r in relax_log if r["stage"] == "blowup" and r["reason"] == "cap")),
+            blowup_capped=int(sum(1 for r in g.relax_log if r["stage"] == "blowup" and r["reason"] == "cap")),
             relax_steps_total=int(arrays["relax_steps"].sum()),
             steps_total=int(growth_steps),
             stopped_by=stopped_by,
             dt=float(sim.dt),
             wall_time_growth_s=growth_wall,
-            wall_time_s=time.perf_counter() - t0,
+            wall_time_s=g.wall_before + time.perf_counter() - t0,
             steps_per_s=growth_steps / max(growth_wall, 1e-9),
             contacts_final_table=int(sim.n_slots),
             capacity_final_table=int(sim.capacity),
         )
         snaps = {}
-        for k, x in enumerate(positions):
+        for k, x in enumerate(g.positions):
             if k % self.snapshot_every == 0 or k == k_star:
                 r = np.where(is_v, self.r_v0 * (k + 1), self.r_s)
                 snaps[f"{k:05d}"] = {"positions": x, "radii": r, "kind": kind, "q": float(arrays["q"][k])}
-        from ..device import describe
-
         return VoidExpansionResult(
             structure=final,
             series=arrays,
@@ -556,7 +704,7 @@ class VoidExpansion:
             params=self.params(),
             device=describe(sim.device),
             seed=self.seed,
-            relax_log=relax_log,
+            relax_log=g.relax_log,
         )
 
     # ------------------------------------------------------------------ helpers
