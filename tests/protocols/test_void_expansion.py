@@ -273,6 +273,14 @@ def test_thesis_relaxation_preset():
     assert v.relax.steps == 32_000  # steps per unit of q growth are fixed
     v = VoidExpansion(ns=50, n=0.5, relax={"mode": "thesis", "steps": 500}, device="cpu")
     assert v.relax.steps == 500
+    with pytest.warns(UserWarning, match="calibrated at Kn"):  # soft voids: not relaxed by the rule
+        VoidExpansion(ns=50, n=0.5, kn_v=1e-3, relax="thesis", device="cpu")
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        VoidExpansion(ns=50, n=0.5, kn_v=1e-3, relax={"mode": "thesis", "steps": 64_000}, device="cpu")
+        VoidExpansion(ns=50, n=0.5, kn_v=1.0, relax="thesis", device="cpu")  # Kn = 1e-3
     with pytest.raises(InputError, match="relax mode"):
         VoidExpansion(ns=50, n=0.5, relax={"mode": "pfc"}, device="cpu")
     with pytest.raises(InputError, match="relax mode"):

@@ -68,6 +68,9 @@ DEFAULT_FINAL_RELAX = {
 # Steps per cycle scale with the growth increment: THESIS_STEPS_PER_Q steps per unit of q,
 # i.e. 8000 steps per cycle at the default r_V0 = 0.005 r_S.
 THESIS_STEPS_PER_Q = 1_600_000
+# Below this void stiffness ratio the rule does not relax the voids: q_i keeps falling as the
+# steps per cycle grow (docs/vem.md, "Long relaxation"), so relax="thesis" warns.
+SOFT_VOID_KN = 1e-3
 
 
 def thesis_growth_relax(dq: float) -> dict:
@@ -280,6 +283,15 @@ class VoidExpansion:
         if isinstance(relax, dict) and relax.get("mode") == "thesis":
             extra = {k: v for k, v in relax.items() if k != "mode"}
             relax = {**thesis_growth_relax(self.r_v0 / self.r_s), **extra}  # steps override the rules
+            if self.kn_v / self.kn_s < SOFT_VOID_KN and "steps" not in extra:
+                import warnings
+
+                warnings.warn(
+                    f"relax='thesis' is calibrated at Kn = kn_V / kn_S >= {SOFT_VOID_KN:g}; at Kn = "
+                    f"{self.kn_v / self.kn_s:.3g} q_i still falls with the relaxation length "
+                    "(docs/vem.md, 'Long relaxation'): give relax steps explicitly, e.g. 4x the rule",
+                    stacklevel=2,
+                )
         self.relax = _relax_from(relax, DEFAULT_GROWTH_RELAX)
         self.relax_blowup = _relax_from(relax_blowup, DEFAULT_BLOWUP_RELAX)
         self.relax_final = _relax_from(relax_final, DEFAULT_FINAL_RELAX)
