@@ -75,3 +75,22 @@ def test_analyze_z_of_q_keys():
         assert np.isfinite(out[k])
     assert out["q_i_n13"] == pytest.approx(1.03 * 0.5 ** (1 / 3), abs=0.01)
     assert out["phi_T_i"] == pytest.approx(0.4 * (1 + out["q_i"] ** 3 * 0.5))
+
+
+@pytest.mark.parametrize("log_y", [False, True])
+def test_kink_law_recovers_eq_6_10_and_6_11(log_y):
+    """Synthetic Figs. 6.7 / 6.8: the thesis' laws below Kc, a plateau above, with noise."""
+    rng = np.random.default_rng(2)
+    kn = np.repeat(10.0 ** np.arange(-8, 1), 2)
+    kc = 5.4e-4
+    if log_y:
+        y = 410.3 * np.minimum(kn, kc) ** 0.2 * np.exp(rng.normal(0, 0.02, kn.size))  # eq. 6.11
+    else:
+        y = 0.02 * np.log(np.minimum(kn, kc)) + 1.16 + rng.normal(0, 0.003, kn.size)  # eq. 6.10
+    f = infl.fit_kink_law(kn, y, log_y=log_y)
+    assert f.a == pytest.approx(0.2 if log_y else 0.02, rel=0.1)
+    assert np.log10(f.kc) == pytest.approx(np.log10(kc), abs=0.4)
+    assert f(1e-6) == pytest.approx(410.3 * 1e-6**0.2 if log_y else 0.02 * np.log(1e-6) + 1.16, rel=0.03)
+    assert f.plateau == pytest.approx(f(1.0))
+    with pytest.raises(InputError, match="three"):
+        infl.fit_kink_law([1e-4, 1e-4, 1e-2], [1.0, 1.0, 1.1])

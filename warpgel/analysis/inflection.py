@@ -286,3 +286,51 @@ def analyze_z_of_q(
     except InputError:
         out.update(beta=math.nan, beta_err=math.nan, beta_r2=math.nan, beta_points=0)
     return out
+
+
+@dataclass
+class KinkLawResult:
+    """y = a ln(min(Kn, Kc)) + b (log_y: ln y = ...): a logarithmic (power) law below the
+    kink Kc and a plateau above it, the form of thesis eqs. 6.10-6.11 and Figs. 6.7-6.8."""
+
+    a: float  # slope per ln Kn (exponent if log_y)
+    b: float  # intercept at Kn = 1 (ln of the prefactor if log_y)
+    kc: float  # kink Kn_c
+    plateau: float  # y for Kn >= Kc
+    rms: float  # rms residual (in y, or in ln y if log_y)
+    log_y: bool = False
+
+    def __call__(self, kn):
+        v = self.a * np.log(np.minimum(np.asarray(kn, dtype=float), self.kc)) + self.b
+        return np.exp(v) if self.log_y else v
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def fit_kink_law(kn, y, *, log_y: bool = False, grid: int = 400) -> KinkLawResult:
+    """Least-squares fit of y = a ln(min(Kn, Kc)) + b (continuous at Kc) to points (Kn, y).
+
+    For each Kc of a log-spaced grid spanning the data the model is linear in (a, b); the Kc
+    with the smallest residual wins. log_y fits ln y instead (a power law y = e^b Kn^a below
+    Kc). Needs at least two points below the kink and one above, i.e. >= 3 distinct Kn."""
+    kn = np.asarray(kn, dtype=float)
+    y = np.asarray(y, dtype=float)
+    ok = np.isfinite(kn) & np.isfinite(y) & (kn > 0) & ((y > 0) if log_y else True)
+    kn, y = kn[ok], y[ok]
+    if np.unique(kn).size < 3:
+        raise InputError("a kink law needs values at three or more distinct Kn")
+    t = np.log(y) if log_y else y
+    lk = np.log(kn)
+    ks = np.unique(lk)
+    best = None
+    for lc in np.linspace(ks[1], ks[-2], grid):  # two distinct Kn at or below, one above
+        x = np.minimum(lk, lc)
+        A = np.column_stack([x, np.ones_like(x)])
+        (a, b), *_ = np.linalg.lstsq(A, t, rcond=None)
+        r = float(np.sqrt(np.mean((A @ np.array([a, b]) - t) ** 2)))
+        if best is None or r < best[0] - 1e-15:
+            best = (r, float(a), float(b), float(lc))
+    r, a, b, lc = best
+    plateau = a * lc + b
+    return KinkLawResult(a, b, float(np.exp(lc)), float(np.exp(plateau) if log_y else plateau), r, log_y)
