@@ -522,10 +522,10 @@ class VoidExpansion:
                 positions = list(np.asarray(v["positions"]))
         except (OSError, KeyError, ValueError) as e:
             raise FileFormatError(f"{path}: not a void expansion checkpoint ({e})") from None
+        args["checkpoint"] = str(path)  # keep checkpointing to the file resumed from
         args.update(changes)
         if device is not None:
             args["device"] = device
-        args.setdefault("checkpoint", str(path))
         self = cls(**args)
         sim = checkpoint.load(path, device=self.device, graph=self.graph)
         use_mode(sim, self.relax.mode, zero_velocities=False)  # the hook the interrupted run had
