@@ -12,8 +12,9 @@ from .atomic import atomic_path
 from .hdf5 import _json_default, _open, provenance, read_structure_group, write_structure_group
 
 
-def save(path, sim, *, params: dict | None = None):
-    """Write `sim` to `path` atomically (HDF5: /structure + /checkpoint)."""
+def save(path, sim, *, params: dict | None = None, extra=None):
+    """Write `sim` to `path` atomically (HDF5: /structure + /checkpoint). extra(f), if given,
+    adds a protocol's own groups to the open file inside the same atomic write."""
     state = sim.state_dict()
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         for k, v in provenance(sim.device, sim.seed).items():
@@ -27,6 +28,8 @@ def save(path, sim, *, params: dict | None = None):
         g.attrs["scalars"] = json.dumps(state["scalars"])
         g.attrs["model"] = json.dumps(sim.model.to_dict(), default=_json_default)
         f.create_group("params").attrs["json"] = json.dumps(params or sim.info(), default=_json_default)
+        if extra is not None:
+            extra(f)
     return path
 
 

@@ -749,34 +749,30 @@ class BrownianCoagulation:
     # ------------------------------------------------------------------ checkpoints
     def save_checkpoint(self, path, sim, integ, state) -> Path:
         """Engine checkpoint + noise counter + protocol state (series so far), atomically."""
-        import h5py
-
         from .. import brownian as bd
         from ..io import checkpoint
-        from ..io.atomic import atomic_path
 
-        path = Path(path)
-        with atomic_path(path) as tmp:
-            checkpoint.save(tmp, sim, params={"brownian_coagulation": self.to_dict()})
-            with h5py.File(tmp, "a") as f:
-                g = f.create_group("brownian")
-                g.create_dataset("counter", data=integ.counter.numpy())
-                for term in sim.force_terms:
-                    if isinstance(term, bd.BondBending):  # rigid-bond history
-                        for k, v in term.state().items():
-                            g.create_dataset(f"bending_{k}", data=v)
-                g.create_dataset("suspension", data=state["suspension"])
-                g.attrs["protocol"] = json.dumps(self.to_dict())
-                g.attrs["state"] = json.dumps(
-                    {
-                        "steps": int(state["steps"]),
-                        "series": state["series"],
-                        "t_percolation": state["t_percolation"],
-                        "wall_before": state["wall_before"],
-                        "wall_equilibration": state["wall_equilibration"],
-                    }
-                )
-        return path
+        def protocol_state(f):
+            g = f.create_group("brownian")
+            g.create_dataset("counter", data=integ.counter.numpy())
+            for term in sim.force_terms:
+                if isinstance(term, bd.BondBending):  # rigid-bond history
+                    for k, v in term.state().items():
+                        g.create_dataset(f"bending_{k}", data=v)
+            g.create_dataset("suspension", data=state["suspension"])
+            g.attrs["protocol"] = json.dumps(self.to_dict())
+            g.attrs["state"] = json.dumps(
+                {
+                    "steps": int(state["steps"]),
+                    "series": state["series"],
+                    "t_percolation": state["t_percolation"],
+                    "wall_before": state["wall_before"],
+                    "wall_equilibration": state["wall_equilibration"],
+                }
+            )
+
+        params = {"brownian_coagulation": self.to_dict()}
+        return checkpoint.save(Path(path), sim, params=params, extra=protocol_state)
 
     @classmethod
     def resume(

@@ -561,27 +561,21 @@ class VoidExpansion:
 
     def save_checkpoint(self, g: _Growth, wall: float) -> Path:
         """Engine checkpoint + protocol state (series, snapshots, relax log), atomically."""
-        import h5py
-
         from ..io import checkpoint
-        from ..io.atomic import atomic_path
         from ..io.hdf5 import _json_default
 
-        path = Path(self.checkpoint)
-        with atomic_path(path) as tmp:
-            checkpoint.save(tmp, g.sim, params={"void_expansion": self.params()})
-            with h5py.File(tmp, "a") as f:
-                v = f.create_group("void_expansion")
-                v.attrs["protocol"] = json.dumps(self.args())
-                v.attrs["state"] = json.dumps(
-                    {"cycle": g.cycle, "q_est": g.q_est, "wall": wall, "relax_log": g.relax_log},
-                    default=_json_default,
-                )
-                s = v.create_group("series")
-                for k, vals in g.series.items():
-                    s.create_dataset(k, data=np.asarray(vals))
-                v.create_dataset("positions", data=np.stack(g.positions))
-        return path
+        def protocol_state(f):
+            v = f.create_group("void_expansion")
+            v.attrs["protocol"] = json.dumps(self.args())
+            state = {"cycle": g.cycle, "q_est": g.q_est, "wall": wall, "relax_log": g.relax_log}
+            v.attrs["state"] = json.dumps(state, default=_json_default)
+            s = v.create_group("series")
+            for k, vals in g.series.items():
+                s.create_dataset(k, data=np.asarray(vals))
+            v.create_dataset("positions", data=np.stack(g.positions))
+
+        params = {"void_expansion": self.params()}
+        return checkpoint.save(Path(self.checkpoint), g.sim, params=params, extra=protocol_state)
 
     def _progress(self, progress: bool, done: int):
         if not progress:
