@@ -6,7 +6,8 @@ Reads the runs of `vem_thesis.py --json` files (and `--checkpoint-dir` rows, *.r
 groups them by Kn = kn,V / kn,S and by relaxation steps per cycle, averages over seeds, and
 fits q_i = a ln(min(Kn, Kc)) + b and dz/dq|_i = e^d min(Kn, Kc)^c
 (warpgel.analysis.inflection.fit_kink_law). --longest keeps, for each Kn, only the runs with
-the most steps per cycle (the best relaxed); --steps keeps one relaxation length.
+the most steps per cycle (the best relaxed); --steps keeps one relaxation length; --kn-min
+leaves out the softest voids, whose z(q) has no step to locate.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ def main(argv=None) -> int:
     p.add_argument("paths", nargs="+")
     p.add_argument("--longest", action="store_true", help="per Kn, only the longest relaxation")
     p.add_argument("--steps", type=int, default=None, help="only runs with this many steps per cycle")
+    p.add_argument("--kn-min", type=float, default=0.0, help="leave out Kn below this (no step in z(q))")
     args = p.parse_args(argv)
     import numpy as np
 
@@ -54,7 +56,7 @@ def main(argv=None) -> int:
     groups = defaultdict(list)
     for r in load(args.paths):
         steps = (r.get("relax") or {}).get("steps")
-        if args.steps is None or steps == args.steps:
+        if (args.steps is None or steps == args.steps) and r["kn_v"] / r["kn_s"] >= args.kn_min:
             groups[(r["kn_v"] / r["kn_s"], steps or 0)].append(r)
     if args.longest:
         top = {}
