@@ -200,6 +200,9 @@ def test_checkpoint_every_k_cycles_and_bad_checkpoints(tmp_path):
     assert longer.results["cycles"] > res.results["cycles"]
     with pytest.raises(InputError, match="checkpoint"):
         VoidExpansion(**kw).run(wall_limit_s=10.0)
+    for bad in (-1.0, float("nan")):
+        with pytest.raises(InputError, match="wall_limit_s"):
+            VoidExpansion(**kw, checkpoint=str(ck)).run(wall_limit_s=bad)
     with pytest.raises(InputError, match="checkpoint_every"):
         VoidExpansion(**kw, checkpoint=str(ck), checkpoint_every=0)
     bad = tmp_path / "bad.h5"

@@ -460,8 +460,7 @@ class VoidExpansion:
         blow-up (stage "blowup", cycle = blow-up step) and after every growth cycle (stage
         "growth"); a record is the dict of that cycle's series values. wall_limit_s [s]:
         after the growth cycle that passes it, write the checkpoint and raise RunPaused."""
-        if wall_limit_s is not None and self.checkpoint is None:
-            raise InputError("wall_limit_s needs a checkpoint path to pause to")
+        self._check_wall_limit(wall_limit_s)
         t0 = time.perf_counter()
         sim = self.make_simulation()
         kind = sim.kinds
@@ -527,6 +526,7 @@ class VoidExpansion:
         if device is not None:
             args["device"] = device
         self = cls(**args)
+        self._check_wall_limit(wall_limit_s)
         sim = checkpoint.load(path, device=self.device, graph=self.graph)
         use_mode(sim, self.relax.mode, zero_velocities=False)  # the hook the interrupted run had
         g = _Growth(
@@ -576,6 +576,14 @@ class VoidExpansion:
 
         params = {"void_expansion": self.params()}
         return checkpoint.save(Path(self.checkpoint), g.sim, params=params, extra=protocol_state)
+
+    def _check_wall_limit(self, wall_limit_s) -> None:
+        if wall_limit_s is None:
+            return
+        if not (isinstance(wall_limit_s, int | float) and math.isfinite(wall_limit_s) and wall_limit_s >= 0):
+            raise InputError(f"wall_limit_s must be a finite number of seconds >= 0, got {wall_limit_s!r}")
+        if self.checkpoint is None:
+            raise InputError("wall_limit_s needs a checkpoint path to pause to")
 
     def _progress(self, progress: bool, done: int):
         if not progress:
