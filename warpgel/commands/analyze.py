@@ -147,7 +147,7 @@ def input_paths(files) -> list[Path]:
 def direct_outputs(args) -> list[Output]:
     return [
         Output(args.output, "-o", "json"),
-        Output(args.table, "--table", "text"),
+        Output(args.table, "--table", "csv"),
         Output(args.plots, "--plots", "dir"),
         Output(args.export_paths, "--export-paths", "dir"),
         Output(args.rerun, "--rerun", "rrd"),

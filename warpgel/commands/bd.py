@@ -59,6 +59,7 @@ GROUPS = {
 
 
 def register(sub):
+    from ..io.paths import path_arg
     from ..protocols.coagulation import BrownianCoagulation
     from ._generator import add_options, one_line_warnings
 
@@ -68,7 +69,7 @@ def register(sub):
         description="Brownian dynamics with DLVO forces: stable suspension, destabilisation (dpH or dI "
         "path, step or ramp), irreversible coagulation until one percolating cluster.",
     )
-    p.add_argument("-o", "--output", type=Path, default=None, help="output HDF5 file (e.g. bd.h5)")
+    p.add_argument("-o", "--output", type=path_arg, default=None, help="output HDF5 file (e.g. bd.h5)")
     p.add_argument("--plan", action="store_true", help="print the time step and run plan, run nothing")
     add_options(p, BrownianCoagulation, GROUPS, "bd")
     p.set_defaults(func=one_line_warnings(run))

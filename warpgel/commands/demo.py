@@ -14,12 +14,15 @@ from pathlib import Path
 
 def register(sub):
     from ..cli import add_common
+    from ..io.paths import path_arg
 
     p = sub.add_parser("demo", help="generate a small VEM gel, analyse and plot it (CPU or GPU)")
-    p.add_argument("-o", "--output", default="demo.h5", help="output HDF5 file (default demo.h5)")
+    p.add_argument(
+        "-o", "--output", type=path_arg, default="demo.h5", help="output HDF5 file (default demo.h5)"
+    )
     p.add_argument("--ns", type=int, default=None, help="structure particles (300 on CPU, 8000 on GPU)")
     p.add_argument("--phi", type=float, default=0.4, help="structure volume fraction (default 0.4)")
-    p.add_argument("--plots", type=Path, default=Path("demo_plots"), help="figure folder")
+    p.add_argument("--plots", type=path_arg, default=Path("demo_plots"), help="figure folder")
     add_common(p)
     p.set_defaults(func=run)
 

@@ -54,9 +54,8 @@ def load(path: Path, snapshot: str | None):
         snaps = d["snapshots"]
         key = next((k for k in snaps if k == snapshot or k.lstrip("0") == snapshot.lstrip("0")), None)
         if key is None:
-            raise InputError(
-                f"{path}: no snapshot {snapshot!r} (has {len(snaps)}: {', '.join(list(snaps)[:5])}...)"
-            )
+            have = f"{len(snaps)}: {', '.join(list(snaps)[:5])}{', ...' if len(snaps) > 5 else ''}"
+            raise InputError(f"{path}: no snapshot {snapshot!r} (it has {have if snaps else 'none'})")
         g = snaps[key]
         s = Structure(g["positions"], g.get("radii", s.radii), s.box, g.get("kind"))
     rho = None

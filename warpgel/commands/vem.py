@@ -35,6 +35,7 @@ GROUPS = {
 
 def register(sub):
     from .. import params as schema
+    from ..io.paths import path_arg
     from ..protocols import VoidExpansion
     from ..protocols.void_expansion.params import RelaxFlags
     from ._generator import add_options, one_line_warnings
@@ -44,7 +45,9 @@ def register(sub):
         help="void expansion method (thesis ch. 6): structure + voids grown until jammed",
         description="Generate a porous structure with the void expansion method (thesis chapter 6).",
     )
-    p.add_argument("-o", "--output", default="vem.h5", help="output HDF5 file (default vem.h5)")
+    p.add_argument(
+        "-o", "--output", type=path_arg, default="vem.h5", help="output HDF5 file (default vem.h5)"
+    )
     add_options(p, VoidExpansion, GROUPS, "vem")
     schema.add_arguments(p.add_argument_group("growth relaxation"), RelaxFlags, prefix="relax_")
     p.set_defaults(func=one_line_warnings(run))

@@ -16,8 +16,9 @@ An output is refused when:
   removing a temporary file there: root, /proc, read-only mounts are all caught), or its
   name is too long for the file system (with the temporary's extra characters).
 
-Output kinds (`Output.kind`): "hdf5", "json", "text" (CSV, XYZ, LAMMPS data...), "figure"
-(PNG, PDF, SVG), "rrd" (Rerun recording), "file" (any kind may be replaced) and "dir".
+Output kinds (`Output.kind`): "hdf5", "json", "csv" (a table: replaces only a file whose
+first line is comma-separated), "text" (XYZ, LAMMPS data, trajectories: replaces any text),
+"figure" (PNG, PDF, SVG), "rrd" (Rerun recording), "file" (replaces anything) and "dir".
 `input_file` checks a file to be read (exists, not a folder, readable).
 """
 
@@ -39,6 +40,7 @@ _KIND_NAMES = {
     "pdf": "a PDF document",
     "svg": "an SVG image",
     "rrd": "a Rerun recording",
+    "csv": "a CSV table",
     "text": "a text file",
     "binary": "a binary file",
 }
@@ -46,11 +48,12 @@ _KIND_NAMES = {
 _REPLACES = {
     "hdf5": {"hdf5", "empty"},
     "json": {"json", "empty"},
-    "text": {"text", "json", "svg", "empty"},
+    "text": {"text", "csv", "json", "svg", "empty"},
+    "csv": {"csv", "empty"},
     "figure": {"png", "pdf", "svg", "empty"},
     "rrd": {"rrd", "empty"},
 }
-_EXPECTED = {"hdf5": "an HDF5 file", "json": "a JSON report", "text": "a text file"}
+_EXPECTED = {"hdf5": "an HDF5 file", "json": "a JSON report", "text": "a text file", "csv": "a CSV table"}
 _EXPECTED |= {"figure": "a figure", "rrd": "a Rerun recording"}
 _TEMP_EXTRA = 14  # ".", ".XXXXXXXX.tmp" around the name of a temporary (io/atomic.py)
 
@@ -107,7 +110,8 @@ def sniff(path) -> str:
         return "json"
     if s.startswith("<svg") or (s.startswith("<?xml") and "<svg" in s):
         return "svg"
-    return "text"
+    first = s.split("\n", 1)[0]
+    return "csv" if "," in first and "\t" not in first else "text"
 
 
 def path_arg(text: str) -> Path:
@@ -227,12 +231,14 @@ def check_outputs(outputs, inputs=()) -> list[Path]:
     that a resumed run keeps writing is not listed among its outputs). Returns the paths.
     """
     outs = [o for o in outputs if o is not None and o.path is not None]
-    checked = [(o, _check_one(o)) for o in outs]
     protected = [Path(i) for i in inputs if i is not None and str(i).strip()]
-    for o, p in checked:
+    for o in outs:  # destroying an input first: the most important refusal, named as such
         for i in protected:
-            if same_file(p, i):
-                raise InputError(f"{o.flag} {p}: is an input of this command ({i}): refusing to overwrite it")
+            if str(o.path).strip() and "\0" not in str(o.path) and same_file(o.path, i):
+                raise InputError(
+                    f"{o.flag} {o.path}: is an input of this command ({i}): refusing to overwrite it"
+                )
+    checked = [(o, _check_one(o)) for o in outs]
     for k, (o, p) in enumerate(checked):
         for o2, p2 in checked[:k]:
             if same_file(p, p2):
@@ -240,13 +246,14 @@ def check_outputs(outputs, inputs=()) -> list[Path]:
     return [p for _, p in checked]
 
 
-def refuse_inputs(paths, inputs) -> None:
-    """At write time, for outputs named only then (files inside an output folder): refuse
-    any that is one of the inputs."""
-    for p in paths:
+def refuse_inputs(outputs, inputs) -> None:
+    """At write time, for outputs named only then (files inside an output folder), or where
+    only some inputs count: refuse any output (a path or an Output) that is one of the inputs."""
+    for o in outputs:
+        path, label = (o.path, f"{o.flag} {o.path}") if isinstance(o, Output) else (o, str(o))
         for i in inputs:
-            if i is not None and same_file(p, i):
-                raise InputError(f"{p}: is an input of this command: refusing to overwrite it")
+            if path is not None and i is not None and same_file(path, i):
+                raise InputError(f"{label}: is an input of this command ({i}): refusing to overwrite it")
 
 
 __all__ = [

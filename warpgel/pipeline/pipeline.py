@@ -219,7 +219,7 @@ class Pipeline:
                 own.append(Output(self._recorder_path(spec, table), f"{where} recorder {k}", kind))
             if spec.input is not None:
                 inputs.append(spec.input)
-            refuse_inputs([o.path for o in own], inputs)
+            refuse_inputs(own, inputs)
             outs += own
         check_outputs(outs, [source] if source is not None else [])
 
