@@ -50,6 +50,9 @@ def make_inputs(d: Path) -> None:
     s = lattice()
     x = s.positions
     hdf5.write(d / "in.h5", s, params={"rho_s": 1000.0})
+    n = len(x)
+    snap = {"00001": {"positions": x, "radii": np.full(n - 2, D / 2)}}  # radii of 6 for 8 positions
+    hdf5.write(d / "snap.h5", s, snapshots=snap)
     _text(d / "in.xyz", x)
     _text(d / "one.xyz", x[:1])
     lat = f'Lattice="{4 * D} 0 0 0 {4 * D} 0 0 0 {4 * D}" Properties=species:S:1:pos:R:3'
@@ -66,7 +69,6 @@ def make_inputs(d: Path) -> None:
     (d / "in.h5.link").symlink_to("in.h5")
     (d / "in_link.extxyz").symlink_to("in.extxyz")
     # malformed HDF5 structures
-    n = len(x)
     _raw_h5(d / "radii_short.h5", x, np.full(n - 1, D / 2))
     _raw_h5(d / "kind_long.h5", x, np.full(n, D / 2), kind=np.zeros(n + 3, dtype=np.int8))
     _raw_h5(d / "bond_range.h5", x, np.full(n, D / 2), bonds=np.array([[0, n + 5]]))

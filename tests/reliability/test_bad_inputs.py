@@ -191,6 +191,7 @@ ROWS = [
     ("export-units", f"export in.h5 -o x.extxyz --units bogus {CPU}"),
     ("export-snapshot", f"export in.h5 -o x.extxyz --snapshot 3 {CPU}"),
     ("export-bad-structure", f"export radii_short.h5 -o x.extxyz {CPU}"),
+    ("export-bad-snapshot", f"export snap.h5 -o x.extxyz --snapshot 1 {CPU}"),
     # plot
     ("plot-o-proc", f"plot report.json -o /proc/p {CPU}"),
     ("plot-o-file", f"plot report.json -o in.xyz {CPU}"),

@@ -57,7 +57,12 @@ def load(path: Path, snapshot: str | None):
             have = f"{len(snaps)}: {', '.join(list(snaps)[:5])}{', ...' if len(snaps) > 5 else ''}"
             raise InputError(f"{path}: no snapshot {snapshot!r} (it has {have if snaps else 'none'})")
         g = snaps[key]
-        s = Structure(g["positions"], g.get("radii", s.radii), s.box, g.get("kind"))
+        if "positions" not in g:
+            raise InputError(f"{path}: snapshot {key!r} has no positions")
+        try:
+            s = Structure(g["positions"], g.get("radii", s.radii), s.box, g.get("kind"))
+        except (ValueError, TypeError) as e:  # InputError, or arrays whose lengths disagree
+            raise InputError(f"{path}: snapshot {key!r}: {e}") from None
     rho = None
     if "rho_s" in params:
         rs = float(params["rho_s"])
