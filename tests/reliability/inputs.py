@@ -78,6 +78,7 @@ def make_inputs(d: Path) -> None:
     _raw_h5(d / "pos_text.h5", np.array([b"a", b"b"]), np.full(2, D / 2))
     _raw_h5(d / "not_warpgel.h5", x, np.full(n, D / 2), fmt=None)
     _raw_h5(d / "huge_box.h5", x, np.full(n, D / 2), box=(1e7,) * 3)  # 2e13 particle sizes
+    _raw_h5(d / "big_box.h5", x, np.full(n, D / 2), box=(1.0,) * 3)  # 2e6: pore bins 1e8
     _raw_h5(d / "box_short.h5", x, np.full(n, D / 2), box=(1.0, 1.0))
     with h5py.File(d / "no_structure.h5", "w") as f:
         f.attrs["format"] = "warpgel/1"

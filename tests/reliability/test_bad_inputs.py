@@ -113,6 +113,7 @@ ROWS = [
     ("h5-no-structure", f"analyze no_structure.h5 {CPU} -o r.json"),
     ("h5-garbage", f"analyze garbage.h5 {CPU} -o r.json"),
     ("h5-box-too-large", f"analyze huge_box.h5 --methods coordination {CPU} -o r.json"),
+    ("h5-box-too-large-for-pores", f"analyze big_box.h5 --methods pore_sizes {CPU} -o r.json"),
     # analyze: malformed text structures
     ("extxyz-origin", f"analyze bad_origin.extxyz {CPU} -o r.json"),
     ("extxyz-origin-nan", f"analyze nan_origin.extxyz {CPU} -o r.json"),

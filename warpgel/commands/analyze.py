@@ -40,6 +40,7 @@ from ..errors import FileFormatError, InputError
 from ..io.paths import Output, check_outputs, input_file, path_arg
 
 LIMITS = {"pore_points": 10**8, "nc_max": 1000, "l_max": 10_000, "rdf_bins": 10_000}
+PORE_BINS_MAX = 10**6  # pore radius histogram bins (0.02 r0 each) a box may need
 
 
 def register(sub):
@@ -217,6 +218,22 @@ def names(output: Path, labels: list[str], every: bool = False) -> list[Path]:
     return out
 
 
+def check_sizes(items: list, methods: list[str]) -> None:
+    """Refuse boxes far larger than their particles where a method's arrays grow with the
+    box: the pore-size histogram has a bin per 0.02 r0 up to the largest pore radius (at most
+    half the box diagonal)."""
+    if "pore_sizes" not in methods:
+        return
+    for lab, s in items:
+        bins = 0.5 * float(np.linalg.norm(s.box.L)) / float(np.mean(s.radii)) / 0.02
+        if bins > PORE_BINS_MAX:
+            raise InputError(
+                f"{lab}: the box ({' x '.join(f'{v:.4g}' for v in s.box.L)} m) is {bins * 0.04:.3g} particle "
+                f"radii across: the pore-size histogram would need up to {bins:.3g} bins; "
+                "shrink the box or leave pore_sizes out (--methods)"
+            )
+
+
 def notes(caught) -> None:
     seen = set()
     for w in caught:
@@ -239,6 +256,7 @@ def run(args) -> int:
     if args.rerun is not None and importlib.util.find_spec("rerun") is None:
         raise InputError("--rerun needs rerun-sdk: pip install 'rerun-sdk>=0.41,<0.42'")
     items, stacked = load_all(args)
+    check_sizes(items, methods)
     plan = aw.Plan.make(args, items, stacked)
     check_outputs(plan.outputs(), inputs)
     tracking, trajectories = {}, []
