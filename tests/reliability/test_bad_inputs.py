@@ -167,6 +167,7 @@ ROWS = [
     ("vem-seed-huge", f"generate vem --ns 60 --seed {BIG} -o v.h5 {CPU}"),
     ("vem-phi", f"generate vem --phi 2 -o v.h5 {CPU}"),
     ("vem-ns-text", f"generate vem --ns abc -o v.h5 {CPU}"),
+    ("vem-too-dilute", f"generate vem --ns 60 --phi 1e-30 -o v.h5 {CPU}"),  # voids 1e10 r_S: tables
     ("vem-wall-limit", f"generate vem --ns 60 --checkpoint c.h5 --wall-limit abc -o v.h5 {CPU}"),
     ("vem-device", f"generate vem --ns 60 -o v.h5 --device tpu {P}"),
     # generate bd

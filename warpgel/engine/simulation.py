@@ -35,6 +35,11 @@ def _check_settings(n, density_scaling, capacity, contacts, safety) -> None:
         raise InputError(f"density_scaling must be finite and > 0, got {density_scaling}")
     if capacity < 1 or contacts < 1:
         raise InputError("capacity and contacts must be at least 1")
+    if max(capacity, contacts) >= 2**31:  # a Warp array dimension is a signed 32-bit integer
+        raise InputError(
+            f"{max(capacity, contacts):.3g} neighbour or contact slots per particle: the system is far "
+            "too dilute or its particle sizes too different (check phi, q_max, capacity, contacts)"
+        )
     if not (0 < float(safety) <= 1):
         raise InputError(f"safety factor must be in (0, 1], got {safety}")
 
