@@ -10,7 +10,7 @@ import pytest
 import warpgel as wg
 from warpgel.errors import InputError
 from warpgel.io import hdf5
-from warpgel.io.paths import Output, check_outputs, input_file, sniff
+from warpgel.io.paths import Output, check_outputs, input_file, kind_of, sniff
 
 
 @pytest.fixture
@@ -133,3 +133,8 @@ def test_input_files(files):
         input_file(files / "d", "config file")
     with pytest.raises(InputError, match="empty path"):
         input_file("")
+
+
+def test_kind_of_a_file_name():
+    names = ["a.h5", "b.HDF5", "r.json", "s.rrd", "f.png", "f.svg", "t.csv", "s.xyz"]
+    assert [kind_of(n) for n in names] == ["hdf5", "hdf5", "json", "rrd", "figure", "figure", "csv", "text"]

@@ -72,11 +72,12 @@ class Output:
 
 
 def kind_of(path) -> str:
-    """The output kind a file name suggests (.h5 -> hdf5, .json, .rrd, .png/.pdf/.svg -> figure)."""
+    """The output kind a file name suggests (.h5 -> hdf5, .json, .csv, .rrd, .png/.pdf/.svg ->
+    figure, anything else text)."""
     suffix = Path(path).suffix.lower()
     if suffix in (".h5", ".hdf5"):
         return "hdf5"
-    if suffix in (".json", ".rrd"):
+    if suffix in (".json", ".csv", ".rrd"):
         return suffix[1:]
     return "figure" if suffix in (".png", ".pdf", ".svg") else "text"
 
@@ -232,12 +233,8 @@ def check_outputs(outputs, inputs=()) -> list[Path]:
     """
     outs = [o for o in outputs if o is not None and o.path is not None]
     protected = [Path(i) for i in inputs if i is not None and str(i).strip()]
-    for o in outs:  # destroying an input first: the most important refusal, named as such
-        for i in protected:
-            if str(o.path).strip() and "\0" not in str(o.path) and same_file(o.path, i):
-                raise InputError(
-                    f"{o.flag} {o.path}: is an input of this command ({i}): refusing to overwrite it"
-                )
+    # destroying an input first: the most important refusal, named as such
+    refuse_inputs([o for o in outs if str(o.path).strip() and "\0" not in str(o.path)], protected)
     checked = [(o, _check_one(o)) for o in outs]
     for k, (o, p) in enumerate(checked):
         for o2, p2 in checked[:k]:
