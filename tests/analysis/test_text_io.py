@@ -156,3 +156,52 @@ def test_io_dispatch_reads_text(tmp_path, cubic):
     with pytest.warns(UserWarning):
         s = io.read(p)
     assert s.n == cubic.n
+
+
+LATTICE = 'Lattice="5 0 0 0 5 0 0 0 5"'
+
+
+@pytest.mark.parametrize(
+    "header, body, match",
+    [
+        (f'{LATTICE} Origin="1 2"', "X 1 1 1\nX 2 2 2\n", "malformed Origin"),
+        (f'{LATTICE} Origin="nan 0 0"', "X 1 1 1\nX 2 2 2\n", "Origin holds a non-finite"),
+        ('Lattice="5 0 0 0 5 0 0 0"', "X 1 1 1\nX 2 2 2\n", "malformed Lattice"),
+        ('Lattice="inf 0 0 0 5 0 0 0 5"', "X 1 1 1\nX 2 2 2\n", "Lattice holds a non-finite"),
+        ('Lattice="-5 0 0 0 5 0 0 0 5"', "X 1 1 1\nX 2 2 2\n", "Lattice edges must be positive"),
+        (f'{LATTICE} units="d0"', "X 1 1 1\nX 2 2 2\n", "needs d0="),
+        (f'{LATTICE} units="d0" d0=-1', "X 1 1 1\nX 2 2 2\n", "d0 must be a positive"),
+        (f"{LATTICE} Properties=pos:R:3:kind:I:1", "1 1 1 0\n2 2 2 1e308\n", "kind '1e308' is not 0, 1 or 2"),
+        (f"{LATTICE} Properties=pos:R:3:radius:R:-1", "1 1 1\n2 2 2\n", "radius count"),
+        (f"{LATTICE} Properties=pos:R:3:radius:R:2", "1 1 1 1 1\n2 2 2 1 1\n", "radius must have 1 value"),
+    ],
+)
+def test_malformed_extxyz_headers(tmp_path, header, body, match):
+    p = tmp_path / "h.extxyz"
+    p.write_text(f"2\n{header}\n{body}")
+    with pytest.raises(FileFormatError, match=match) as e:
+        text.read(p)
+    assert "h.extxyz:2:" in str(e.value) or "h.extxyz:4:" in str(e.value)
+
+
+def test_zero_or_negative_particle_counts_are_errors(tmp_path):
+    p = tmp_path / "z.extxyz"
+    for count in ("0", "-3"):
+        p.write_text(f"{count}\n{LATTICE}\n")
+        with pytest.raises(FileFormatError, match="z.extxyz:1: the particle count must be at least 1"):
+            text.read(p)
+
+
+def test_bad_radii_and_huge_coordinates_name_the_file(tmp_path):
+    p = tmp_path / "r.extxyz"
+    p.write_text(f"2\n{LATTICE} Properties=pos:R:3:radius:R:1\n1 1 1 0.5\n2 2 2 -0.5\n")
+    with pytest.raises(
+        InputError, match=r"r.extxyz: radii must be finite and positive \(particle 1 has -0.5\)"
+    ):
+        text.read(p)
+    q = tmp_path / "far.xyz"
+    q.write_text("1.7e308\t0\t0\n-1.7e308\t0\t0\n")
+    with pytest.raises(InputError, match="far.xyz: cannot estimate the particle diameter"):
+        text.read(q)
+    with pytest.raises(InputError, match="far.xyz: coordinates too large for a bounding box"):
+        text.read(q, diameter=1.0)

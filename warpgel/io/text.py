@@ -196,9 +196,11 @@ def _make_structure(x, diameter, box, periodic, radii, kind, where: str) -> Stru
         rmax = float(np.max(r))
         lo = x.min(axis=0) - rmax
         hi = x.max(axis=0) + rmax
-        if not np.all(np.isfinite(hi - lo)):
+        with np.errstate(over="ignore"):
+            span = hi - lo
+        if not np.all(np.isfinite(span)):
             raise InputError("coordinates too large for a bounding box in float64: give --box")
-        bx = Box(hi - lo, periodic)
+        bx = Box(span, periodic)
         x = x - lo
         attrs["origin"] = lo.tolist()
         warnings.warn(
@@ -287,9 +289,11 @@ def _frames(path: Path, stacks, x, diameter, box, periodic) -> list[Structure]:
     origin = np.zeros(3)
     if bx is None:
         lo = x.min(axis=0) - 0.5 * d
-        if not np.all(np.isfinite(x.max(axis=0) + 0.5 * d - lo)):
+        with np.errstate(over="ignore"):
+            span = x.max(axis=0) + 0.5 * d - lo
+        if not np.all(np.isfinite(span)):
             raise InputError("coordinates too large for a bounding box in float64: give --box")
-        bx = Box(x.max(axis=0) + 0.5 * d - lo, periodic)
+        bx = Box(span, periodic)
         origin = lo
         warnings.warn(
             f"{path}: no box given; using the bounding box of the spheres of all stacks, "
