@@ -107,6 +107,7 @@ def make_inputs(d: Path) -> None:
     (d / "p_seed.toml").write_text(bond.replace('device = "cpu"', "seed = -1"))
     (d / "p_device.toml").write_text(bond.replace('"cpu"', '"tpu"'))
     (d / "p_type.toml").write_text(bond.replace('"bond"', '"bogus"'))
+    (d / "p_input.toml").write_text(bond.replace("in.h5", "missing.h5"))
     (d / "p_ns.toml").write_text('[[stage]]\ntype = "vem"\n[stage.params]\nns = "60"\n')
     (d / "p_rec.toml").write_text(bond + '[[stage.recorder]]\ntype = "series"\npath = "/proc/trace.h5"\n')
     (d / "report.json").write_text(json.dumps({"meta": {"label": "x"}, "coordination": {"mean": 3.0}}))

@@ -136,6 +136,7 @@ ROWS = [
     ("run-out-dir-file", f"run p.toml --out-dir in.h5 {CPU}"),
     ("run-out-dir-empty", f"run p.toml --out-dir '' {CPU}"),
     ("run-output-is-input", f"run p_over.toml {CPU}"),
+    ("run-missing-stage-input", f"run p_input.toml {CPU}"),
     ("run-recorder-proc", f"run p_rec.toml {CPU}"),
     ("run-seed-toml", f"run p_seed.toml {CPU}"),
     ("run-seed-option", f"run p.toml --seed -1 {CPU}"),

@@ -204,7 +204,7 @@ class Pipeline:
         """Every file the run writes, checked before it starts (warpgel.io.paths): writable,
         of its kind, no two alike; none is the pipeline file `source` or the input of this
         stage or an earlier one (a later stage may read what an earlier one wrote)."""
-        from ..io.paths import Output, check_outputs, refuse_inputs
+        from ..io.paths import Output, check_outputs, input_file, refuse_inputs, same_file
 
         outs = [Output(self.out_dir, "out_dir", "dir"), Output(self.manifest_path, "manifest", "json")]
         inputs = []
@@ -218,6 +218,8 @@ class Pipeline:
                 kind = "rrd" if table.get("type") == "rerun" else "hdf5"
                 own.append(Output(self._recorder_path(spec, table), f"{where} recorder {k}", kind))
             if spec.input is not None:
+                if not any(same_file(spec.input, o.path) for o in outs):  # else an earlier stage makes it
+                    input_file(spec.input, "structure file", f"{where} input")
                 inputs.append(spec.input)
             refuse_inputs(own, inputs)
             outs += own
