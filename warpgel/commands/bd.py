@@ -59,6 +59,7 @@ GROUPS = {
 
 
 def register(sub):
+    from ..io.paths import path_arg
     from ..protocols.coagulation import BrownianCoagulation
     from ._generator import add_options, one_line_warnings
 
@@ -68,7 +69,7 @@ def register(sub):
         description="Brownian dynamics with DLVO forces: stable suspension, destabilisation (dpH or dI "
         "path, step or ramp), irreversible coagulation until one percolating cluster.",
     )
-    p.add_argument("-o", "--output", type=Path, default=None, help="output HDF5 file (e.g. bd.h5)")
+    p.add_argument("-o", "--output", type=path_arg, default=None, help="output HDF5 file (e.g. bd.h5)")
     p.add_argument("--plan", action="store_true", help="print the time step and run plan, run nothing")
     add_options(p, BrownianCoagulation, GROUPS, "bd")
     p.set_defaults(func=one_line_warnings(run))
@@ -117,13 +118,12 @@ def run(args) -> int:
         if args.plan:
             _print_plan(plan)
             return 0
-        if progress:
-            print(plan["describe"])
-        res = execute(args, BrownianCoagulation, lambda _: proto, _changes)
         out = args.output
+        announce = plan["describe"] if progress else None
+        res = execute(args, BrownianCoagulation, lambda _: proto, _changes, output=out, announce=announce)
     else:
-        res = execute(args, BrownianCoagulation, build, _changes)
         out = args.output or Path(args.resume).with_name(Path(args.resume).stem + "_final.h5")
+        res = execute(args, BrownianCoagulation, build, _changes, output=out)
     if res is None:
         return 3
     path = res.write(out)

@@ -49,13 +49,16 @@ SIZES = {
 
 def register(sub):
     from ..cli import add_common
+    from ..io.paths import path_arg
 
     p = sub.add_parser("demo", help="generate, bond, analyse and shear a small VEM gel (CPU or GPU)")
-    p.add_argument("-o", "--output", type=Path, default=Path("demo.h5"), help="first output file (demo.h5)")
+    p.add_argument(
+        "-o", "--output", type=path_arg, default=Path("demo.h5"), help="first output file (demo.h5)"
+    )
     p.add_argument("--size", choices=list(SIZES), default=None, help="tiny | small (CPU) | large (GPU)")
     p.add_argument("--ns", type=int, default=None, help="structure particles (default: from --size)")
     p.add_argument("--phi", type=float, default=0.4, help="structure volume fraction (default 0.4)")
-    p.add_argument("--plots", type=Path, default=None, help="figure folder (default <stem>_plots)")
+    p.add_argument("--plots", type=path_arg, default=None, help="figure folder (default <stem>_plots)")
     p.add_argument("--no-rerun", action="store_true", help="write no recording")
     add_common(p)
     p.set_defaults(func=run)
@@ -232,6 +235,7 @@ def run(args) -> int:
     from ..analysis.report import Options, analyze, write_report
     from ..errors import InputError
     from ..io import hdf5
+    from ..io.paths import Output, check_outputs, kind_of
     from ..viz.plots import plot_report, plot_results
 
     dev = _device.resolve(args.device)
@@ -242,6 +246,11 @@ def run(args) -> int:
     stem = Path(args.output).with_suffix("")
     files = {k: Path(f"{stem}_{k}") for k in ("gel.h5", "report.json", "shear.h5")}
     plots = args.plots or Path(f"{stem}_plots")
+    outs = [Output(args.output, "-o", "hdf5"), Output(plots, "--plots", "dir")]
+    outs += [Output(f, "-o", kind_of(f)) for f in files.values()]
+    if not args.no_rerun:
+        outs.append(Output(Path(f"{stem}.rrd"), "-o", "rrd"))
+    check_outputs(outs)
     recs, lap = Recordings(Path(f"{stem}.rrd"), not args.no_rerun), Lap()
 
     res = generate(size, args, dev, recs.recorder("vem"), lap)
