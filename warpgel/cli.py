@@ -17,6 +17,8 @@ COMMANDS = [
     ("run", None),
     ("vem", "generate"),
     ("bd", "generate"),
+    ("shear", None),
+    ("compress", None),
     ("view", None),
     ("plot", None),
     ("export", None),

@@ -206,6 +206,26 @@ class StateAccess:
         self.velocities = self.velocities / math.sqrt(c)
         self.spins = self.spins / math.sqrt(c)
 
+    def set_group_velocity(self, ids, velocity) -> None:
+        """Velocity [m/s] (3,) of the particles `ids` (host indices or a device int32 array),
+        written on the device; every other velocity, the step context and captured CUDA
+        graphs stay as they are (prescribed walls between runs: mark them with
+        `set_prescribed` first, which does clear the graphs)."""
+        from ..kernels import plates as kp
+
+        vel = checked(velocity, (3,), "group velocity")
+        if not isinstance(ids, wp.array):
+            idx = np.asarray(ids, dtype=np.int64).reshape(-1)
+            if idx.size and (idx.min() < 0 or idx.max() >= self.n):
+                raise InputError(
+                    f"group velocity: particle ids must be in [0, {self.n}), got {idx.min()}..{idx.max()}"
+                )
+            ids = wp.array(idx.astype(np.int32), dtype=wp.int32, device=self.device)
+        if ids.shape[0]:
+            wp.launch(
+                kp.set_velocity, ids.shape[0], inputs=[ids, wp.vec3d(*vel), self.state.v], device=self.device
+            )
+
     def zero_velocities(self) -> None:
         """v = w = 0 for every integrated particle (device work)."""
         from ..kernels import integrate as ki

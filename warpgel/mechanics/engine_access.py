@@ -6,7 +6,7 @@ structs) and write only the velocities of prescribed plate particles (`set_plate
 
 Engine hooks that would make this module unnecessary are listed in docs/mechanics.md
 ("Engine hooks"): `sim.particle_stress_device()`, a prescribed-velocity update that keeps
-captured graphs (`sim.set_velocity(ids, v)`), and `sim.set_box(L, affine=True)`.
+captured graphs (now `sim.set_group_velocity(ids, v)`, used here), and `sim.set_box(L, affine=True)`.
 """
 
 from __future__ import annotations
@@ -107,16 +107,9 @@ class DeviceProbe:
     # ------------------------------------------------------------------ plate velocity
     def set_plate_velocity(self, group: int, velocity) -> None:
         """Prescribed velocity [m/s] of every particle of `group` (already marked prescribed by
-        `sim.set_prescribed`). Writes sim.v between runs; captured graphs stay valid."""
-        plates, _, _ = _kernels()
-        ids = self._ids[group]
-        if ids.shape[0]:
-            wp.launch(
-                plates.set_velocity,
-                ids.shape[0],
-                inputs=[ids, wp.vec3d(*[float(c) for c in velocity]), self.sim.state.v],
-                device=self.sim.device,
-            )
+        `sim.set_prescribed`), through `Simulation.set_group_velocity`: written on the device
+        between runs, captured graphs stay valid."""
+        self.sim.set_group_velocity(self._ids[group], velocity)
 
     # ------------------------------------------------------------------ measurement spheres
     def sphere_sums(self, centres, radii, kinds, sigma_v: wp.array | None = None):

@@ -88,6 +88,25 @@ class Rheometer:
         return m
 
 
+def plate_thickness(structure: Structure, layers: int = 3, layer_thickness: float | None = None) -> float:
+    """Plate thickness t = layers * layer_thickness [m] (default one diameter 2 r_max per layer)."""
+    rmax = float(structure.radii.max())
+    return int(layers) * (2.0 * rmax if layer_thickness is None else float(layer_thickness))
+
+
+def check_height(structure: Structure, layers: int = 3, layer_thickness: float | None = None) -> float:
+    """The plate thickness t, after checking that the box is tall enough for two plates
+    (Lz >= 2 t: no particle is copied into both plates); one-line InputError otherwise."""
+    t = plate_thickness(structure, layers, layer_thickness)
+    lz = float(structure.box.lengths[2])
+    if lz < 2 * t:
+        raise InputError(
+            f"box height Lz = {lz:.4g} m is too thin for two plates of {layers} layers (t = {t:.4g} m each) "
+            f"and a sample: needs Lz >= 2 t = {2 * t:.4g} m"
+        )
+    return t
+
+
 def _check_input(s: Structure, layers: int) -> None:
     if not isinstance(s, Structure):
         raise InputError("the rheometer needs a warpgel.Structure")
@@ -128,15 +147,11 @@ def build_rheometer(
     r = structure.radii
     lx, ly, lz = structure.box.lengths
     rmax = float(r.max())
-    t = int(layers) * (2.0 * rmax if layer_thickness is None else float(layer_thickness))
+    t = plate_thickness(structure, layers, layer_thickness)
     gap = rmax if margin is None else float(margin)
     if not (t > 0 and np.isfinite(t) and gap >= 0):
         raise InputError(f"plate thickness must be > 0 and margin >= 0, got {t} and {gap}")
-    if lz < 2 * t:
-        raise InputError(
-            f"box height Lz = {lz:.4g} m is too thin for two plates of {layers} layers (t = {t:.4g} m each) "
-            f"and a sample: needs Lz >= 2 t = {2 * t:.4g} m"
-        )
+    check_height(structure, layers, layer_thickness)
     n = structure.n
     z = x[:, 2]
     top = np.flatnonzero(z >= lz - t)  # copied below the sample: the lower plate

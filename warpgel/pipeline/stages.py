@@ -1,13 +1,14 @@
 """Pipeline stages: a registry of functions f(ctx, params, output) -> StageOutput.
 
 Each stage declares its parameter table as a schema (warpgel/params.py), so a pipeline file
-is validated, types included, before any stage runs: the generator stages use the protocol
-schemas (VEMParams, CoagulationParams), the others their own tables below. Later protocols
-(shear, compress) register themselves with `@stage("name", Params)` the same way.
+is validated, types included, before any stage runs: the protocol stages use the protocol
+schemas (VEMParams, CoagulationParams, ShearParams, CompressionParams), the others their own
+tables below.
 
-The protocol stages (vem, bd) checkpoint to <output stem>.ckpt.h5: a stage interrupted
-mid-run resumes from it on the next `warpgel run` (when its parameters are the same) with
-its recorders' states, and removes it when done.
+The protocol stages (vem, bd, shear, compress) checkpoint to <output stem>.ckpt.h5: a stage
+interrupted mid-run resumes from it on the next `warpgel run` (when its parameters are the
+same) with its recorders' states, and removes it when done. The mechanical tests (shear,
+compress) test the current structure and hand the sample as tested to the next stage.
 """
 
 from __future__ import annotations
@@ -136,6 +137,61 @@ def _stage_bd(ctx: Context, params: dict, output: Path) -> StageOutput:
     from ..protocols import BrownianCoagulation
 
     return _protocol_stage(BrownianCoagulation, ctx, params, output)
+
+
+# ---------------------------------------------------------------------- mechanical tests
+def _mechanics_stage(cls, ctx: Context, params: dict, output: Path) -> StageOutput:
+    """A mechanical test of the current structure (the stage input or the previous stage's
+    result), checkpointed and resumed like the protocol stages; its /params `input` names the
+    structure file. The next stage starts from the sample as tested (prepared, bonded)."""
+    s = ctx.require_structure(cls.name)
+    p = {"device": ctx.device, "seed": ctx.seed, **resolve_names(cls.Params, params)}
+    p.setdefault("input", None if ctx.structure_path is None else str(ctx.structure_path))
+    ck = Path(p.setdefault("checkpoint", str(output.with_name(output.stem + ".ckpt.h5"))))
+    proto = cls(**p)
+    if ck.exists() and cls.checkpoint_params(ck) == proto.stored_params():
+        res = cls.resume(ck, progress=ctx.progress, recorders=ctx.recorders)
+    else:
+        for r in ctx.recorders:
+            proto.subscribe(r)
+        res = proto.run(progress=ctx.progress, structure=s)
+    res.write(output)
+    ck.unlink(missing_ok=True)
+    keys = (
+        "G_prime_plateau",
+        "G_prime_plateau_plate",
+        "modulus",
+        "lateral",
+        "yield_strain",
+        "density_scaling",
+    )
+    return StageOutput(output, res.structure, {k: res.results[k] for k in keys if k in res.results})
+
+
+def _shear_params():
+    from ..protocols.shear import ShearParams
+
+    return ShearParams
+
+
+def _compress_params():
+    from ..protocols.compression import CompressionParams
+
+    return CompressionParams
+
+
+@stage("shear", _shear_params(), protocol="shear")
+def _stage_shear(ctx: Context, params: dict, output: Path) -> StageOutput:
+    from ..protocols.shear import OscillatoryShear
+
+    return _mechanics_stage(OscillatoryShear, ctx, params, output)
+
+
+@stage("compress", _compress_params(), protocol="compress")
+def _stage_compress(ctx: Context, params: dict, output: Path) -> StageOutput:
+    from ..protocols.compression import UniaxialCompression
+
+    return _mechanics_stage(UniaxialCompression, ctx, params, output)
 
 
 # ---------------------------------------------------------------------- structure stages

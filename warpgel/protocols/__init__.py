@@ -1,5 +1,5 @@
 """Protocols: Python loops over engine steps on one skeleton (base.py): VEM, relaxation,
-Brownian coagulation, ..."""
+Brownian coagulation, oscillatory shear, uniaxial compression."""
 
 from .base import Checkpointer, Protocol, Result, RunState
 from .relax import DescentIntegrator, QuickMinIntegrator, Relax, RelaxResult, RelaxState, measure
@@ -12,6 +12,14 @@ def __getattr__(name):
         from . import coagulation
 
         return getattr(coagulation, name)
+    if name in ("OscillatoryShear", "ShearParams"):
+        from . import shear
+
+        return getattr(shear, name)
+    if name in ("UniaxialCompression", "CompressionParams"):
+        from . import compression
+
+        return getattr(compression, name)
     raise AttributeError(f"module 'warpgel.protocols' has no attribute {name!r}")
 
 
@@ -19,7 +27,9 @@ __all__ = [
     "BrownianCoagulation",
     "Checkpointer",
     "CoagulationResult",
+    "CompressionParams",
     "DescentIntegrator",
+    "OscillatoryShear",
     "Protocol",
     "QuickMinIntegrator",
     "Relax",
@@ -27,6 +37,8 @@ __all__ = [
     "RelaxState",
     "Result",
     "RunState",
+    "ShearParams",
+    "UniaxialCompression",
     "VoidExpansion",
     "VoidExpansionResult",
     "measure",
