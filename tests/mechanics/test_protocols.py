@@ -154,3 +154,15 @@ def test_group_velocity_is_set_on_the_device_and_keeps_the_step_context():
     assert sim.ctx is ctx  # nothing invalidated: captured graphs stay valid
     with pytest.raises(InputError, match="particle ids"):
         sim.set_group_velocity([s.n], (0.0, 0.0, 0.0))
+
+
+@pytest.mark.cuda
+def test_shear_on_cuda_with_graphs_matches_the_cpu(lattice):
+    # gather kernels and fixed-order reductions: CUDA (graphs replayed between samples, the plate
+    # velocity written on the device) gives the CPU numbers up to float64 rounding
+    kw = {"input": str(lattice), "kn": KN, **SHEAR, "steps_per_cycle": 2048}
+    cpu = OscillatoryShear(**kw).run()
+    gpu = OscillatoryShear(**{**kw, "device": "cuda"}).run()
+    for name in ("G_prime_plateau", "G_prime_plateau_plate", "G_prime_plateau_sample"):
+        assert gpu.results[name] == pytest.approx(cpu.results[name], rel=1e-9), name
+    np.testing.assert_allclose(gpu.series["strain_xz"], cpu.series["strain_xz"], rtol=1e-12)

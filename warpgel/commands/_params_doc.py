@@ -15,7 +15,7 @@ Generated from the parameter schemas (`warpgel/params.py`) by
 `python -m warpgel.commands._params_doc > docs/parameters.md`; do not edit by hand (a test
 checks it is in sync). Every parameter is declared once: its name is the Python keyword and
 the TOML key (`--config`, `[stage.params]` of a pipeline), its flag the command-line option
-(`warpgel generate vem|bd --help` prints the same help). SI units. "none" means "not given"
+(`warpgel generate vem|bd --help`, `warpgel shear|compress --help` print the same help). SI units. "none" means "not given"
 (the meaning says what is used then). Old names (marked "old") still work for one release
 and warn. Thesis symbols: docs/glossary.md.
 """
@@ -26,6 +26,8 @@ def page() -> str:
     from ..pipeline.recorders import RecorderTable
     from ..pipeline.stages import BondTable, RelaxTable
     from ..protocols.coagulation import CoagulationParams
+    from ..protocols.compression import CompressionParams
+    from ..protocols.shear import ShearParams
     from ..protocols.void_expansion import VEMParams
     from ..protocols.void_expansion.params import RelaxFlags
 
@@ -43,6 +45,15 @@ def page() -> str:
         "\n## Brownian coagulation (`warpgel generate bd`, `BrownianCoagulation`, pipeline stage `bd`)\n",
         "Thesis Table 3.2 defaults. `--preset thesis`: the thesis recipe (presets/bd_thesis.toml).\n",
         markdown_table(CoagulationParams),
+        "\n## Oscillatory shear (`warpgel shear`, `OscillatoryShear`, pipeline stage `shear`)\n",
+        "Thesis Table 8.1 and sec. 8.2.5 defaults (docs/mechanics.md). `input` and `box` are the "
+        "positional IN and `--box LX LY LZ`; `--preset thesis` (presets/shear_thesis.toml) turns "
+        "the preparation of sec. 8.2.2 on.\n",
+        markdown_table(ShearParams),
+        "\n## Uniaxial compression (`warpgel compress`, `UniaxialCompression`, pipeline stage "
+        "`compress`)\n",
+        "The same input, preparation and contact model as the shear test.\n",
+        markdown_table(CompressionParams),
         "\n## Pipeline stages (`warpgel run`)\n",
         "### `relax` stage (unset: the ContactModel / Simulation / Relax defaults)\n",
         markdown_table(RelaxTable),
