@@ -34,7 +34,7 @@ def bd(psi_mv: float, seed: int, device: str, n: int):
 
     recipe = {} if psi_mv == 0 else {"path": "dI", "ramp_time": RECIPE["ramp_time"]}
     return BrownianCoagulation(
-        n=n,
+        n_particles=n,
         phi=0.4,
         psi0=psi_mv * 1e-3,
         seed=seed,

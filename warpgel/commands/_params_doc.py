@@ -15,9 +15,9 @@ Generated from the parameter schemas (`warpgel/params.py`) by
 `python -m warpgel.commands._params_doc > docs/parameters.md`; do not edit by hand (a test
 checks it is in sync). Every parameter is declared once: its name is the Python keyword and
 the TOML key (`--config`, `[stage.params]` of a pipeline), its flag the command-line option
-(`warpgel generate vem|bd --help`, `warpgel shear|compress --help` print the same help). SI units. "none" means "not given"
-(the meaning says what is used then). Old names (marked "old") still work for one release
-and warn. Thesis symbols: docs/glossary.md.
+(`warpgel generate vem|bd --help`, `warpgel shear|compress --help` print the same help).
+SI units. "none" means "not given" (the meaning says what is used then). Old names (marked
+"old") still work for one release and warn. Thesis symbols: docs/glossary.md.
 """
 
 

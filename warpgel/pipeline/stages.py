@@ -142,11 +142,14 @@ def _stage_bd(ctx: Context, params: dict, output: Path) -> StageOutput:
 # ---------------------------------------------------------------------- mechanical tests
 def _mechanics_stage(cls, ctx: Context, params: dict, output: Path) -> StageOutput:
     """A mechanical test of the current structure (the stage input or the previous stage's
-    result), checkpointed and resumed like the protocol stages; its /params `input` names the
-    structure file. The next stage starts from the sample as tested (prepared, bonded)."""
-    s = ctx.require_structure(cls.name)
+    result; or the file its table names as `input`), checkpointed and resumed like the
+    protocol stages; its /params `input` names the structure file. The next stage starts from
+    the sample as tested (prepared, bonded)."""
     p = {"device": ctx.device, "seed": ctx.seed, **resolve_names(cls.Params, params)}
-    p.setdefault("input", None if ctx.structure_path is None else str(ctx.structure_path))
+    s = None  # a stage table's own `input` file is read by the protocol
+    if p.get("input") is None:
+        s = ctx.require_structure(cls.name)
+        p["input"] = None if ctx.structure_path is None else str(ctx.structure_path)
     ck = Path(p.setdefault("checkpoint", str(output.with_name(output.stem + ".ckpt.h5"))))
     proto = cls(**p)
     if ck.exists() and cls.checkpoint_params(ck) == proto.stored_params():
