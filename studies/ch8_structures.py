@@ -5,7 +5,8 @@
 JOB is ``vem:NV:SEED`` (void expansion, N_S = 8000, Phi_S = 0.4, N_V voids, the default
 relaxation, short stage III) or ``bd:PSI_MV:SEED`` (Brownian coagulation by the thesis
 recipe: 0 mV by a dpH step, Psi0 > 0 by a 0.05 s dI ramp, stop at one cluster with at most
-18.5 % of the contacts in the secondary minimum, rule tested every 1 ms). ``--n`` sets N_S
+18.5 % of the contacts in the secondary minimum, rule tested every 1 ms); ``bd:PSI:SEED:MS``
+coagulates at least MS ms (file bd_<psi>_s<seed>_t<MS>ms.h5). ``--n`` sets N_S
 (VEM) or N (BD) for small CPU versions of the table. Each job writes DIR/<job>.h5 with the
 final structure (bonded), /series, /results and /params, without the growth snapshots
 (small enough to carry to and from a GPU machine).
@@ -29,10 +30,12 @@ def vem(nv: int, seed: int, device: str, ns: int):
     )
 
 
-def bd(psi_mv: float, seed: int, device: str, n: int):
+def bd(psi_mv: float, seed: int, device: str, n: int, min_time: float = 0.0):
     from warpgel.protocols import BrownianCoagulation
 
     recipe = {} if psi_mv == 0 else {"path": "dI", "ramp_time": RECIPE["ramp_time"]}
+    if min_time:
+        recipe["min_time"] = min_time
     return BrownianCoagulation(
         n_particles=n,
         phi=0.4,
@@ -49,19 +52,20 @@ def bd(psi_mv: float, seed: int, device: str, n: int):
 def run_job(job: str, out: Path, device: str, n: int | None) -> Path:
     from warpgel.io import hdf5
 
-    kind, value, seed = job.split(":")
-    if kind == "vem":
+    kind, value, seed, *rest = job.split(":")
+    tag = f"_t{rest[0]}ms" if rest else ""  # bd:PSI:SEED:MS: coagulate at least MS ms
+    if kind == "vem" and not rest:
         proto = vem(int(value), int(seed), device, n or 8000)
     elif kind == "bd":
-        proto = bd(float(value), int(seed), device, n or 8000)
+        proto = bd(float(value), int(seed), device, n or 8000, float(rest[0]) * 1e-3 if rest else 0.0)
     else:
-        raise SystemExit(f"unknown job {job!r}: use vem:NV:SEED or bd:PSI_MV:SEED")
+        raise SystemExit(f"unknown job {job!r}: use vem:NV:SEED or bd:PSI_MV:SEED[:MIN_TIME_MS]")
     t0 = time.perf_counter()
     res = proto.run()
     wall = time.perf_counter() - t0
     results = dict(res.results)
     results["study_wall_s"] = wall
-    path = out / f"{kind}_{value}_s{seed}.h5"
+    path = out / f"{kind}_{value}_s{seed}{tag}.h5"
     hdf5.write(
         path,
         res.structure,

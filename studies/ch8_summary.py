@@ -62,16 +62,18 @@ def markdown(gr: dict, thesis82: dict, thesis83: dict, header: str) -> str:
         "| G'p plate [MPa] | G'p spheres [MPa] | tan δ | seeds |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for key in sorted(gr, key=lambda k: (k[0] != "vem", k[1])):
+    order = {"vem": 0, "bd": 1}
+    for key in sorted(gr, key=lambda k: (order.get(k[0], 2), str(k[1]).zfill(8))):
         g = gr[key]
-        name = f"VEM N_V = {key[1]}" if key[0] == "vem" else f"BD Ψ0 = {key[1]} mV"
+        names = {"vem": f"VEM N_V = {key[1]}", "bd": f"BD Ψ0 = {key[1]} mV"}
+        name = names.get(key[0], f"{key[0]}: {key[1]}")
         t2 = thesis82.get(key, (math.nan,) * 4)
         t3 = thesis83.get(key, (math.nan, math.nan))
         cells = [
             name,
-            f"{t2[0]:.4f}",
+            _pm(t2[0], math.nan, 4),
             _pm(*g["a"][:2], 4),
-            f"{t2[2]:.2f}",
+            _pm(t2[2], math.nan, 2),
             _pm(*g["lam"][:2], 2),
             _pm(*t3, 3),
             _pm(*g["gp"][:2]),
@@ -106,7 +108,14 @@ def calibration(rows: list[dict]) -> dict:
             tot = float(np.sum((gp - gp.mean()) ** 2))
             r2 = 1 - float(np.sum((gp - pred) ** 2)) / tot if tot > 0 else 1.0
             fits[f"{p}"] = {"slope_Pa_per_N_m": float(slope), "intercept_Pa": float(icpt), "r2": r2}
-    return {"he_psi_mV": hi, "ho_psi_mV": lo, "kn": kns, "he_ho_ratio": ratio, "linear_fits": fits}
+    he = np.mean(by[(hi, 100.0)])
+    extra = {
+        r["value"]: float(he / r["G_prime_plateau"])
+        for r in rows
+        if r["family"] == "extra" and str(r["value"]).startswith(f"bd_{lo}_") and r["kn"] == 100.0
+    }
+    out = {"he_psi_mV": hi, "ho_psi_mV": lo, "kn": kns, "he_ho_ratio": ratio, "linear_fits": fits}
+    return out | {"he_over_extra_ho": extra}
 
 
 def eq86_fits(gr: dict, rows: list[dict]) -> dict:

@@ -15,6 +15,8 @@
    DIR/reports/<stem>.json (warpgel.analysis.report).
 3. Calibration (Fig. 8.4): the most homogeneous and most heterogeneous BD structures (0 and
    15 mV) also at kn = 50 and 150 N/m -> DIR/shear/<stem>_kn<kn>.h5; the HE/HO ratio of G'p.
+   `--extra FILE ...`: further structures (e.g. a 0 mV structure coagulated longer), sheared
+   and characterized the same way, each its own row.
 4. DIR/table.md and DIR/table.csv (Tables 8.2 + 8.3 side by side with the thesis values),
    DIR/fig_8_6.png, DIR/fig_8_4.png (warpgel.viz), the fit of eq. 8.6 and DIR/summary.json.
 
@@ -203,9 +205,11 @@ def main(argv=None) -> int:
     ap.add_argument("--cycles", type=int, default=10)
     ap.add_argument("--steps-per-cycle", type=int, default=40_000)
     ap.add_argument("--samples-per-cycle", type=int, default=64)
+    ap.add_argument("--extra", nargs="*", default=[], help="more structure files, each its own table row")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     files = find_structures(args, args.out)
+    files.update({("extra", Path(p).stem, 0): Path(p) for p in args.extra})
     tasks = tasks_for(files, args, args.out)
     print(f"{len(files)} structures, {len(tasks)} shear runs", flush=True)
     with ProcessPoolExecutor(max(1, args.jobs), mp_context=get_context("spawn")) as pool:
