@@ -30,6 +30,8 @@ COMMANDS = [
     ("relax", None),
     ("vem", "generate"),
     ("bd", "generate"),
+    ("shear", None),
+    ("compress", None),
     ("view", None),
     ("plot", None),
     ("export", None),
