@@ -206,11 +206,11 @@ class Lap:
         return f"{self.t - t:.0f} s"
 
 
-def generate(size: dict, args, dev: str, rec, lap):
-    """Step 1: the void expansion (coarse growth, r_V0 = size["dq"] r_S) -> run file."""
+def void_expansion(size: dict, args, dev: str):
+    """Step 1's protocol (coarse growth, r_V0 = size["dq"] r_S), its parameters checked."""
     from ..protocols import VoidExpansion
 
-    vem = VoidExpansion(
+    return VoidExpansion(
         ns=size["ns"],
         n=0.5,
         phi=args.phi,
@@ -219,6 +219,10 @@ def generate(size: dict, args, dev: str, rec, lap):
         device=dev,
         seed=args.seed,
     )
+
+
+def generate(vem, size: dict, args, dev: str, rec, lap):
+    """Step 1: the void expansion -> run file."""
     res = subscribed(vem, rec).run(progress=not args.no_progress)
     res.write(args.output)
     r = res.results
@@ -251,9 +255,10 @@ def run(args) -> int:
     if not args.no_rerun:
         outs.append(Output(Path(f"{stem}.rrd"), "-o", "rrd"))
     check_outputs(outs)
+    vem = void_expansion(size, args, dev)  # bad parameters stop here, before any file is made
     recs, lap = Recordings(Path(f"{stem}.rrd"), not args.no_rerun), Lap()
 
-    res = generate(size, args, dev, recs.recorder("vem"), lap)
+    res = generate(vem, size, args, dev, recs.recorder("vem"), lap)
     model = gel_model()
     gel, relaxed, n_bonds = bond_and_relax(res.structure, model, dev, args.seed, recs.recorder("relax"))
     hdf5.write(
