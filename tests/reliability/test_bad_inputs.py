@@ -207,6 +207,39 @@ ROWS = [
     ("view-missing", f"view missing.rrd {P}"),
     ("view-not-recording", f"view in.h5 {P}"),
     ("view-port", f"view rec.rrd --port 70000 --dry-run {P}"),
+    # relax
+    ("relax-o-is-input", f"relax in.h5 -o in.h5 {CPU}"),
+    ("relax-o-proc", f"relax in.h5 -o /proc/x.h5 {CPU}"),
+    ("relax-o-other-kind", f"relax in.h5 -o report.json {CPU}"),
+    ("relax-missing-input", f"relax missing.h5 -o r.h5 {CPU}"),
+    ("relax-folder-input", f"relax folder -o r.h5 {CPU}"),
+    ("relax-garbage-h5", f"relax garbage.h5 -o r.h5 {CPU}"),
+    ("relax-mode", f"relax in.h5 -o r.h5 --mode bogus {CPU}"),
+    ("relax-seed-negative", f"relax in.h5 -o r.h5 --seed -1 {CPU}"),
+    # shear
+    ("shear-o-is-input", f"shear in.h5 -o in.h5 {CPU}"),
+    ("shear-o-proc", f"shear in.h5 -o /proc/x.h5 {CPU}"),
+    ("shear-missing-input", f"shear missing.h5 -o s.h5 {CPU}"),
+    ("shear-radii-short", f"shear radii_short.h5 -o s.h5 {CPU}"),
+    ("shear-steps-zero", f"shear in.h5 -o s.h5 --steps-per-cycle 0 {CPU}"),
+    ("shear-strain-above-1", f"shear in.h5 -o s.h5 --max-strain 2 {CPU}"),
+    ("shear-kn-text", f"shear in.h5 -o s.h5 --kn soft {CPU}"),
+    ("shear-seed-huge", f"shear in.h5 -o s.h5 --seed {BIG} {CPU}"),
+    ("shear-rerun-proc", f"shear in.h5 -o s.h5 --rerun /proc/x.rrd {CPU}"),
+    # compress
+    ("compress-o-is-input", f"compress in.h5 -o in.h5 {CPU}"),
+    ("compress-o-folder", f"compress in.h5 -o folder {CPU}"),
+    ("compress-lateral", f"compress in.h5 -o c.h5 --lateral sideways {CPU}"),
+    ("compress-strain-negative", f"compress in.h5 -o c.h5 --max-strain -0.1 {CPU}"),
+    ("compress-garbage-h5", f"compress garbage.h5 -o c.h5 {CPU}"),
+    # sweep
+    ("sweep-missing", "sweep missing.toml -o sw"),
+    ("sweep-folder-file", "sweep folder -o sw"),
+    ("sweep-binary", "sweep in.h5 -o sw"),
+    ("sweep-broken-toml", "sweep broken.toml -o sw"),
+    ("sweep-o-file", "sweep broken.toml -o in.h5"),
+    ("sweep-collect-missing", "sweep collect missing_dir -o t.csv"),
+    ("sweep-collect-o-input", "sweep collect folder -o in.h5"),
 ]
 
 
@@ -238,7 +271,21 @@ def test_the_table_is_large_and_covers_every_verb():
     verbs = {
         shlex.split(a)[0] + (" " + shlex.split(a)[1] if a.startswith("generate ") else "") for _, a in ROWS
     }
-    for verb in ("info", "demo", "analyze", "run", "generate vem", "generate bd", "export", "plot", "view"):
+    for verb in (
+        "info",
+        "demo",
+        "analyze",
+        "run",
+        "generate vem",
+        "generate bd",
+        "export",
+        "plot",
+        "view",
+        "relax",
+        "shear",
+        "compress",
+        "sweep",
+    ):
         assert verb in verbs, verb
 
 

@@ -43,6 +43,7 @@ HELP = {"device": "cpu | cuda | auto (default: cuda when available)", "seed": "r
 
 def register(sub):
     from .. import params as schema
+    from ..io.paths import path_arg
     from ..pipeline.stages import RelaxTable
     from ._generator import one_line_warnings
 
@@ -51,8 +52,8 @@ def register(sub):
         help="relax a structure until balanced or overlap-free (stop rules of protocols/relax.py)",
         description="Relax the structure of a run file with the Relax protocol and write the result.",
     )
-    p.add_argument("input", type=Path, help="structure file (.h5 run file or a text format)")
-    p.add_argument("-o", "--output", type=Path, required=True, help="output HDF5 file")
+    p.add_argument("input", type=path_arg, help="structure file (.h5 run file or a text format)")
+    p.add_argument("-o", "--output", type=path_arg, required=True, help="output HDF5 file")
     p.add_argument(
         "--rerun", default=None, metavar="FILE.rrd", help="also record the run for the Rerun viewer"
     )
@@ -124,10 +125,14 @@ def run(args) -> int:
     from .. import device as _device
     from ..errors import InputError
     from ..io import hdf5, read
+    from ..io.paths import Output, check_outputs, input_file
     from ..pipeline.recorders import RECORDERS
 
-    if not args.input.exists():
-        raise InputError(f"{args.input}: no such file")
+    inputs = [input_file(args.input, "structure file")]
+    outs = [Output(args.output, "-o", "hdf5")]
+    if args.rerun:
+        outs.append(Output(Path(args.rerun), "--rerun", "rrd"))
+    check_outputs(outs, inputs)
     table = options(args)
     table["device"] = _device.resolve(table["device"] or "auto")
     table["seed"] = table["seed"] or 0
