@@ -6,6 +6,26 @@ from __future__ import annotations
 
 from pathlib import Path
 
+# option groups of every mechanical test's --help (the test's own groups follow)
+COMMON_GROUPS = {
+    "input and preparation (thesis sec. 8.2.2)": (
+        "diameter",
+        "prepare",
+        "eps",
+        "prepare_overlap",
+        "prepare_steps",
+    ),
+    "contact model (thesis Table 8.1)": (
+        "kn",
+        "ks",
+        "bond_normal_strength",
+        "bond_shear_strength",
+        "damping",
+        "friction",
+        "density",
+    ),
+}
+
 
 def add_test_options(p, cls, groups: dict, func) -> None:
     """IN, -o, --box, the schema's options and the shared generator options."""

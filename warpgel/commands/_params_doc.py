@@ -50,8 +50,7 @@ def page() -> str:
         "positional IN and `--box LX LY LZ`; `--preset thesis` (presets/shear_thesis.toml) turns "
         "the preparation of sec. 8.2.2 on.\n",
         markdown_table(ShearParams),
-        "\n## Uniaxial compression (`warpgel compress`, `UniaxialCompression`, pipeline stage "
-        "`compress`)\n",
+        "\n## Uniaxial compression (`warpgel compress`, `UniaxialCompression`, pipeline stage `compress`)\n",
         "The same input, preparation and contact model as the shear test.\n",
         markdown_table(CompressionParams),
         "\n## Pipeline stages (`warpgel run`)\n",

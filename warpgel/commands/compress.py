@@ -11,23 +11,10 @@ docs/mechanics.md).
 
 from __future__ import annotations
 
+from ._mechanics import COMMON_GROUPS
+
 GROUPS = {
-    "input and preparation (thesis sec. 8.2.2)": (
-        "diameter",
-        "prepare",
-        "eps",
-        "prepare_overlap",
-        "prepare_steps",
-    ),
-    "contact model (thesis Table 8.1)": (
-        "kn",
-        "ks",
-        "bond_normal_strength",
-        "bond_shear_strength",
-        "damping",
-        "friction",
-        "density",
-    ),
+    **COMMON_GROUPS,
     "compression": (
         "strain_rate",
         "max_strain",
