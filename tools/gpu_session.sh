@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# One device session in two calls after the Warp upload (carry .devwarp/b, then .devbase + .devdata):
+#   bash tools/gpu_session.sh install tests        CUDA test suite (issues 12, 13, 14, 16)
+#   bash tools/gpu_session.sh shear compare table  N = 8000 shear timing (issue 14), old vs new
+#                                                  engine (issues 12, 16), the ch8 table on the
+#                                                  carried N = 8000 structures (.devdata/ch8)
+# Every step writes its result under $OUT as it finishes.
+set -u
+OUT=${OUT:-out}; mkdir -p "$OUT"
+export PYTHONPATH=/tmp/site WARP_CACHE_PATH=/tmp/wc MPLBACKEND=Agg PYTHONUNBUFFERED=1
+quiet() { grep -v '^Warp\|^Module'; }
+for step in "$@"; do
+  t0=$(date +%s)
+  case $step in
+    install) cp .devwarp/b/part1 /root/warp-stash/ && mkdir -p /tmp/site \
+               && cat /root/warp-stash/part0 /root/warp-stash/part1 | tar -xJ -C /tmp/site \
+               && python3 -m pip install -q --no-deps --no-build-isolation -e . > "$OUT/pip.log" 2>&1
+             nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | tee "$OUT/gpu.txt" ;;
+    tests)   timeout ${T_TESTS:-270} python3 -m pytest -q -m cuda -p no:cacheprovider -rs tests 2>&1 | tail -30 > "$OUT/cuda_tests.log" ;;
+    shear)   timeout ${T_SHEAR:-120} python3 benchmarks/shear_step.py --device cuda --input .devdata/ch8/bd_14_s0.h5 \
+               --cycles 10 --steps-per-cycle 40000 2>&1 | quiet > "$OUT/shear8000.log" ;;
+    compare) timeout ${T_COMPARE:-200} python3 benchmarks/engine_compare.py --device cuda --baseline .devbase \
+               --sizes ${SIZES:-8000 1000000} --repeat 1 --json "$OUT/compare.json" 2>&1 | quiet > "$OUT/compare.log" ;;
+    table)   timeout ${T_TABLE:-240} python3 studies/ch8_table.py --out "$OUT/ch8_shear" --structures .devdata/ch8 \
+               --n 8000 --device cuda --jobs ${P:-6} --cycles 10 --steps-per-cycle 40000 2>&1 | quiet | tail -40 > "$OUT/ch8_table.log" ;;
+  esac
+  echo "$step $(( $(date +%s) - t0 )) s" >> "$OUT/steps.log"
+done
