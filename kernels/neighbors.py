@@ -29,9 +29,10 @@ def reset_reference(
 
 
 # -- capturable cell list (the engine's neighbour grid) ----------------------------------------
-# A fixed-capacity cell list built with plain kernels and integer atomics, so that a neighbour
-# rebuild can sit inside a captured CUDA graph (wp.HashGrid.build sorts with scratch memory
-# that cannot be captured in a conditional graph node). Cells are boxes of edge L_a / dims_a.
+# A compact cell list (counting sort: count, scan, scatter) built with plain kernels and integer
+# atomics, so that a neighbour rebuild can sit inside a captured CUDA graph (wp.HashGrid.build
+# sorts with scratch memory that cannot be captured in a conditional graph node). Cells are
+# boxes of edge L_a / dims_a; warpgel.grid.CellList holds the arrays.
 
 
 @wp.func
@@ -54,27 +55,41 @@ def flat_cell(c: wp.vec3i, dims: wp.vec3i) -> int:
 
 
 @wp.kernel
-def clear_cells(cell_count: wp.array(dtype=wp.int32)):
-    cell_count[wp.tid()] = 0
+def clear_cells(cell_end: wp.array(dtype=wp.int32)):
+    cell_end[wp.tid()] = 0
 
 
 @wp.kernel
-def bin_particles(
+def count_cells(
     x: wp.array(dtype=wp.vec3d),
     inv_cell: wp.vec3d,
     dims: wp.vec3i,
     periodic: wp.vec3i,
-    cell_count: wp.array(dtype=wp.int32),
-    cell_items: wp.array2d(dtype=wp.int32),
+    cell_end: wp.array(dtype=wp.int32),
     status: wp.array(dtype=wp.int32),
 ):
-    """Put particle i into its cell; status[CELL_OCCUPANCY] keeps the highest occupancy seen."""
+    """cell_end[c] += 1 for the cell c of particle i; status[CELL_OCCUPANCY] keeps the highest
+    occupancy seen."""
     i = wp.tid()
     c = flat_cell(cell_of(x[i], inv_cell, dims, periodic), dims)
-    slot = wp.atomic_add(cell_count, c, 1)
-    if slot < cell_items.shape[1]:
-        cell_items[c, slot] = i
-    raise_max(status, CELL_OCCUPANCY, slot + 1)
+    k = wp.atomic_add(cell_end, c, 1)
+    raise_max(status, CELL_OCCUPANCY, k + 1)
+
+
+@wp.kernel
+def scatter_cells(
+    x: wp.array(dtype=wp.vec3d),
+    inv_cell: wp.vec3d,
+    dims: wp.vec3i,
+    periodic: wp.vec3i,
+    cell_end: wp.array(dtype=wp.int32),
+    cell_items: wp.array(dtype=wp.int32),
+):
+    """After the scan cell_end[c] is the start of cell c: particle i takes the next place of
+    its cell, so that afterwards cell_end[c] is the end of cell c (and the start of c + 1)."""
+    i = wp.tid()
+    c = flat_cell(cell_of(x[i], inv_cell, dims, periodic), dims)
+    cell_items[wp.atomic_add(cell_end, c, 1)] = i
 
 
 @wp.func
@@ -89,8 +104,8 @@ def offset_range(dim: int, periodic: int) -> wp.vec2i:
 
 @wp.kernel
 def build_candidates(
-    cell_count: wp.array(dtype=wp.int32),
-    cell_items: wp.array2d(dtype=wp.int32),
+    cell_end: wp.array(dtype=wp.int32),
+    cell_items: wp.array(dtype=wp.int32),
     dims: wp.vec3i,
     inv_cell: wp.vec3d,
     P: Particles,
@@ -107,7 +122,6 @@ def build_candidates(
     ri = P.radius[i]
     cand = N.rows
     cap = cand.shape[1]
-    ccap = cell_items.shape[1]
     ci = cell_of(xi, inv_cell, dims, periodic)
     rx = offset_range(dims[0], periodic[0])
     ry = offset_range(dims[1], periodic[1])
@@ -125,9 +139,11 @@ def build_candidates(
                         inside = 0
                 if inside == 1:
                     fc = flat_cell(c, dims)
-                    m = wp.min(cell_count[fc], ccap)
-                    for s in range(m):
-                        j = cell_items[fc, s]
+                    lo = int(0)
+                    if fc > 0:
+                        lo = cell_end[fc - 1]
+                    for s in range(lo, cell_end[fc]):
+                        j = cell_items[s]
                         if j != i:
                             d = min_image(P.x[j] - xi, L, periodic)
                             if wp.length(d) < ri + P.radius[j] + reach:

@@ -17,7 +17,6 @@ from .box import Box
 from .errors import InputError
 
 MAX_SPAN = 1e12  # largest box edge / cutoff: float64 positions resolve 1e-4 of a contact there
-MAX_CELL_BYTES = 2**31  # a cell list larger than this with crowded cells is refused (CellList)
 
 
 def cell_dims(box: Box, cutoff: float, max_pair_distance: float | None, target: int) -> np.ndarray:
@@ -83,15 +82,18 @@ class BoxGrid:
 
 
 class CellList:
-    """The engine's neighbour grid: a fixed-capacity cell list that CUDA graphs can capture.
+    """The engine's neighbour grid: a compact cell list (a counting sort) that CUDA graphs can
+    capture.
 
     Cells have edges h_a = L_a / dims_a >= cutoff (dims_a = floor(L_a / cutoff), the total
     capped near N cells), so a pair closer than `cutoff` lies in the 3x3x3 block of cells
-    around either particle. Each cell holds up to `capacity` ids, sized from the occupancy
-    of the positions it is made for (twice the fullest cell plus 8, at least 16); the bin
-    kernel records the highest occupancy in status[8] so the engine can grow the list before
-    it overflows and raise if it ever does. The order of ids inside a cell depends on atomics,
-    but candidate rows are sorted by id, so forces never do.
+    around either particle. A build counts the particles of each cell (integer atomics),
+    scans the counts (kernels/scan.py) and scatters the ids into `cell_items` (N,), cell by
+    cell: `cell_end[c]` is the end of cell c's ids (its start is `cell_end[c - 1]`, 0 for
+    c = 0). No cell has a capacity, so none can overflow: 4 (2 cells + N) bytes in all. The
+    bin kernel records the highest occupancy in status[CELL_OCCUPANCY] (a diagnostic). The
+    order of ids inside a cell depends on atomics, but candidate rows are sorted by id, so
+    forces never do.
     """
 
     def __init__(
@@ -101,9 +103,9 @@ class CellList:
         n: int,
         device: str,
         max_pair_distance: float | None = None,
-        positions: np.ndarray | None = None,
-        capacity: int | None = None,
     ):
+        from warpgel.kernels.scan import n_blocks
+
         L = box.L
         dims = cell_dims(box, cutoff, max_pair_distance, max(n, 27))
         self.dims = tuple(int(d) for d in dims)
@@ -114,41 +116,24 @@ class CellList:
         self.periodic_v = wp.vec3i(*(int(p) for p in box.periodic))
         self.cutoff = float(cutoff)
         self.device = device
-        if capacity is None:
-            capacity = 16
-            if positions is not None and len(positions):
-                capacity = max(capacity, 2 * self.occupancy(positions) + 8)
-        self.capacity = int(capacity)
-        if self.nbytes > MAX_CELL_BYTES and self.capacity > 256:
-            raise InputError(
-                f"the neighbour grid would need {self.nbytes / 2**30:.1f} GiB: {self.capacity // 2} "
-                f"particles crowd one of its {self.n_cells} cells, the box "
-                f"({' x '.join(f'{v:.4g}' for v in L)} m) is far larger than the particles in it; "
-                "shrink the box"
-            )
-        self.cell_count = wp.zeros(self.n_cells, dtype=wp.int32, device=device)
-        self.cell_items = wp.full((self.n_cells, self.capacity), -1, dtype=wp.int32, device=device)
-
-    def occupancy(self, positions: np.ndarray) -> int:
-        """Largest number of the given positions [m] in one cell (host-side)."""
-        c = np.floor(np.asarray(positions) / self.cell).astype(np.int64)
-        dims = np.asarray(self.dims)
-        c = np.where(np.asarray(self.periodic_v) != 0, np.mod(c, dims), np.clip(c, 0, dims - 1))
-        flat = (c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2]
-        return int(np.bincount(flat, minlength=1).max())
+        self.cell_end = wp.zeros(self.n_cells + 1, dtype=wp.int32, device=device)
+        self.cell_items = wp.full(int(n), -1, dtype=wp.int32, device=device)
+        self.block_sums = wp.zeros(n_blocks(self.n_cells), dtype=wp.int32, device=device)
+        self.total = wp.zeros(1, dtype=wp.int32, device=device)
 
     def build(self, x: wp.array, status: wp.array) -> None:
-        """Bin the positions (device work only, capturable)."""
+        """Bin the positions (device work only, capturable): count, scan, scatter."""
         from warpgel.kernels import neighbors as nb
+        from warpgel.kernels import scan
 
-        wp.launch(nb.clear_cells, self.n_cells, inputs=[self.cell_count], device=self.device)
-        wp.launch(
-            nb.bin_particles,
-            x.shape[0],
-            inputs=[x, self.inv_cell, self.dims_v, self.periodic_v, self.cell_count, self.cell_items, status],
-            device=self.device,
-        )
+        d, nc = self.device, self.n_cells
+        cell = [self.inv_cell, self.dims_v, self.periodic_v]
+        wp.launch(nb.clear_cells, nc + 1, inputs=[self.cell_end], device=d)
+        wp.launch(nb.count_cells, x.shape[0], inputs=[x, *cell, self.cell_end, status], device=d)
+        scan.exclusive_scan(self.cell_end, nc, self.block_sums, self.total, 0, d)
+        wp.launch(nb.scatter_cells, x.shape[0], inputs=[x, *cell, self.cell_end, self.cell_items], device=d)
 
     @property
     def nbytes(self) -> int:
-        return 4 * self.n_cells * (1 + self.capacity)
+        arrays = (self.cell_end, self.cell_items, self.block_sums, self.total)
+        return sum(a.capacity for a in arrays)

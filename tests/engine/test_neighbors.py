@@ -93,8 +93,9 @@ def test_boxes_of_one_or_two_cells_per_axis(device, rng, edge):
     assert np.all(nl.count.numpy() == [len({j for j in row if j >= 0}) for row in nl.rows.numpy()])
 
 
-def test_crowded_cell_grows_the_cell_list(device, rng):
-    """Small particles crowded into one cell of a grid sized by a big one: no pair is lost."""
+def test_crowded_cell_loses_no_pair(device, rng):
+    """Small particles crowded into one cell of a grid sized by a big one: no pair is lost (the
+    compact cell list has no per-cell capacity)."""
     L = np.full(3, 16.0) * R
     small = 0.12 * R
     g = np.stack(np.meshgrid(*[np.arange(5)] * 3, indexing="ij"), -1).reshape(-1, 3)
@@ -105,16 +106,7 @@ def test_crowded_cell_grows_the_cell_list(device, rng):
     r = np.r_[2.0 * R, np.full(len(g), small)]
     s = wg.Structure(x, r, wg.Box(L))
     sim = Simulation(s, ContactModel(), device=device, dt=1e-30, safety=1.0, capacity=160, contacts=32)
-    cap0 = sim.neighbors.grid.capacity
     sim.positions = np.vstack([x[:1], crowd])
-    assert sim.neighbors.grid.capacity > cap0 >= 16
     sim.step()
+    assert sim.status.named()["CELL_OCCUPANCY"] >= len(g)  # the 125 small ones share one cell
     assert _engine_pairs(sim) == brute_pairs(sim.structure())
-
-
-def test_cell_list_overflow_is_raised(device, rng):
-    s = random_packing(n=300, phi=0.4, seed=5)
-    sim = Simulation(s, ContactModel(), device=device)
-    sim.neighbors.new_grid(sim.state.x, capacity=1)
-    with pytest.raises(wg.errors.CapacityError, match="cell list overflow"):
-        sim.step()

@@ -6,15 +6,14 @@ moved or grew more than skin / 2 since the last one, or on request. Any pair tou
 within reach) now was therefore a candidate at the last rebuild, and rows are id-sorted, so
 when a rebuild happens never changes a force.
 
-The cell list (warpgel.grid.CellList) has cells of edge >= 2.2 r_max + skin + reach (room for
-10 % radius growth before it must be remade) and a per-cell capacity that grows at the
-per-chunk check; the candidate rows grow there too (`resize`, padding at the row end with
--1: rows keep their content, so growth changes no result).
+The cell list (warpgel.grid.CellList, compact: no per-cell capacity) has cells of edge
+>= 2.2 r_max + skin + reach (room for 10 % radius growth before it must be remade); the
+candidate rows grow at the per-chunk check (`resize`, padding at the row end with -1: rows
+keep their content, so growth changes no result).
 """
 
 from __future__ import annotations
 
-import numpy as np
 import warp as wp
 
 from ..errors import InputError
@@ -82,35 +81,18 @@ class NeighborList:
         self.new_grid(x, cutoff, max_pair_distance=2.0 * rmax + self.skin + self.reach)
         return True
 
-    def new_grid(self, x: wp.array, cutoff=None, max_pair_distance=None, capacity: int | None = None):
-        """A new cell list (same cutoffs unless given; capacity from the occupancy of x by
-        default); resets status[CELL_OCCUPANCY] and requests a rebuild."""
+    def new_grid(self, x: wp.array, cutoff=None, max_pair_distance=None):
+        """A new cell list (same cutoffs unless given); resets status[CELL_OCCUPANCY] and
+        requests a rebuild."""
         from ..kernels.status import CELL_OCCUPANCY
 
         if cutoff is None:
             cutoff, max_pair_distance = self._grid_args
-        self.grid = CellList(
-            self.box,
-            cutoff,
-            self.n,
-            self.device,
-            max_pair_distance=max_pair_distance,
-            positions=x.numpy(),
-            capacity=capacity,
-        )
+        self.grid = CellList(self.box, cutoff, self.n, self.device, max_pair_distance=max_pair_distance)
         self._grid_args = (cutoff, max_pair_distance)
         self.status[CELL_OCCUPANCY : CELL_OCCUPANCY + 1].fill_(0)
         self.request()
         self.on_change()
-
-    def fit_cells(self, positions: np.ndarray, x: wp.array) -> bool:
-        """Enlarge the cell capacity if `positions` [m] fill a cell beyond 75 % of it; True if
-        the cell list was remade."""
-        occ = self.grid.occupancy(positions)
-        if occ > 0.75 * self.grid.capacity:
-            self.new_grid(x, capacity=2 * occ + 8)
-            return True
-        return False
 
     # ------------------------------------------------------------------ rows
     def resize(self, capacity: int) -> None:
@@ -136,7 +118,7 @@ class NeighborList:
             nb.build_candidates,
             self.n,
             inputs=[
-                g.cell_count,
+                g.cell_end,
                 g.cell_items,
                 g.dims_v,
                 g.inv_cell,

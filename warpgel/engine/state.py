@@ -176,7 +176,6 @@ class StateAccess:
             bad = int(np.flatnonzero(~self.box.inside(x))[0])
             raise InputError(f"particle {bad} lies outside the non-periodic box")
         self.state.x.assign(self.state.stored(x))
-        self.neighbors.fit_cells(x, self.state.x)
         self.request_rebuild()
 
     @property

@@ -3,15 +3,13 @@
 `check(sim)` is the per-chunk check of Simulation.run (and of host calls that launch
 kernels): one device->host copy of the status array, then in this order
 
-1. cell list: occupancy above its capacity raises CapacityError; above 75 % the cell list
-   is remade with room for twice the occupancy (the next step rebuilds);
-2. CANDIDATE_OVERFLOW, PAIR_OVERFLOW, SLOT_OVERFLOW raise CapacityError; NON_FINITE, LEFT_BOX raise
+1. CANDIDATE_OVERFLOW, PAIR_OVERFLOW, SLOT_OVERFLOW raise CapacityError; NON_FINITE, LEFT_BOX raise
    DivergenceError (the messages say what to do);
-3. table growth: when the fullest candidate row (MAX_CANDIDATES) or contact row (MAX_SLOTS)
+2. table growth: when the fullest candidate row (MAX_CANDIDATES) or contact row (MAX_SLOTS)
    passes 75 % of its capacity, that table grows to 1.5 x the fullest row + 8, and the pair
    table to 1.5 x its entries in use + 64 when they pass 75 % (history kept, graphs dropped,
    a rebuild requested; growth changes no result);
-4. counters (rebuilds, broken bonds) into sim.diagnostics.
+3. counters (rebuilds, broken bonds) into sim.diagnostics.
 """
 
 from __future__ import annotations
@@ -74,21 +72,6 @@ class Status:
         self.array.assign(v)
 
 
-def _check_cells(sim, s) -> None:
-    from ..kernels.status import CELL_OCCUPANCY
-
-    grid = sim.neighbors.grid
-    occ = int(s[CELL_OCCUPANCY])
-    if occ > grid.capacity:
-        raise CapacityError(
-            f"cell list overflow: {occ} particles in one neighbour cell, capacity "
-            f"{grid.capacity} (particles crowded far beyond the initial packing)"
-        )
-    if occ > GROW_AT * grid.capacity:
-        # grow before it overflows; the next step rebuilds with the larger list
-        sim.neighbors.new_grid(sim.state.x, capacity=2 * occ + 8)
-
-
 def _id(sim, flag: int) -> int:
     """The particle id of a status flag i + 1 (i a storage index)."""
     k = int(flag) - 1
@@ -131,7 +114,6 @@ def check(sim) -> None:
     from ..kernels import status as ks
 
     s = sim.status.read()
-    _check_cells(sim, s)
     _check_errors(sim, s)
     cap = grown(int(s[ks.MAX_CANDIDATES])) if s[ks.MAX_CANDIDATES] > GROW_AT * sim.capacity else None
     slots = grown(int(s[ks.MAX_SLOTS])) if s[ks.MAX_SLOTS] > GROW_AT * sim.n_slots else None
