@@ -25,7 +25,7 @@ the particle's id (its label, P.label: a spatial re-sort moves no draw), so the 
 import warp as wp
 
 from .contacts import BONDED, NEW_BOND, OPEN, claim_slot, partner
-from .integrate import commit_position
+from .integrate import commit_position, external_force
 from .space import min_image
 from .tables import Candidates, ContactRows, Particles
 
@@ -151,7 +151,7 @@ def bd_integrate(
         gamma = wp.float64(6.0) * pi * eta * a
         amp = noise * wp.sqrt(wp.float64(2.0) * kT * dt / gamma)
         xi = wp.vec3d(wp.float64(wp.randn(state)), wp.float64(wp.randn(state)), wp.float64(wp.randn(state)))
-        dx = (P.f[i] + P.f_ext[i]) * (dt / gamma) + xi * amp
+        dx = (P.f[i] + external_force(P, i)) * (dt / gamma) + xi * amp
         P.v[i] = dx / dt
         if rotation != 0:
             gr = wp.float64(8.0) * pi * eta * a * a * a

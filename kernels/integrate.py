@@ -30,6 +30,15 @@ def damp(F: wp.vec3d, vel: wp.vec3d, alpha: wp.float64) -> wp.vec3d:
 
 
 @wp.func
+def external_force(P: Particles, i: int) -> wp.vec3d:
+    """f_ext of particle i [N]: +0 while none is set (P.f_ext is then one zero entry), the
+    same value, bit for bit, as a zeroed (N,) array would give."""
+    if P.f_ext.shape[0] == P.x.shape[0]:
+        return P.f_ext[i]
+    return wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(0.0))
+
+
+@wp.func
 def commit_position(
     i: int,
     xi: wp.vec3d,
@@ -71,10 +80,9 @@ def commit_into(
             wp.atomic_max(status, LEFT_BOX, i + 1)
     xw = wrap(xi, L, periodic)
     x_out[i] = xw
-    moved = wp.length(min_image(xw - N.x_ref[i], L, periodic)) + wp.max(
-        P.radius[i] - N.r_ref[i], wp.float64(0.0)
-    )
-    if moved > half_skin:
+    # radii change only between steps, and every change flags a rebuild (set_radii,
+    # grow_kind): the displacement since the last rebuild is the whole criterion
+    if wp.length(min_image(xw - N.x_ref[i], L, periodic)) > half_skin:
         rebuild[0] = 1
 
 
@@ -106,7 +114,7 @@ def damped_step(
     vi = P.v[i]
     wi = P.w[i]
     if P.motion[i] == wp.int8(0):
-        F = damp(f + P.f_ext[i], vi, alpha)
+        F = damp(f + external_force(P, i), vi, alpha)
         T = damp(t, wi, alpha)
         vi = vi + F * (P.inv_mass[i] * dt)
         wi = wi + T * (P.inv_inertia[i] * dt)

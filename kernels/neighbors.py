@@ -19,10 +19,9 @@ def reset_reference(
     flag: wp.array(dtype=wp.int32),
     status: wp.array(dtype=wp.int32),
 ):
-    """Store the rebuild reference (positions, radii), clear the flag, count the rebuild."""
+    """Store the rebuild reference (positions), clear the flag, count the rebuild."""
     i = wp.tid()
     N.x_ref[i] = P.x[i]
-    N.r_ref[i] = P.radius[i]
     if i == 0:
         flag[0] = 0
         status[REBUILDS] = status[REBUILDS] + 1

@@ -14,7 +14,7 @@ partner count).
 import warp as wp
 
 from .contacts import BONDED, has, kind_selected, partner, series
-from .integrate import commit_position
+from .integrate import commit_position, external_force
 from .space import min_image
 from .tables import Candidates, ContactRows, Particles
 
@@ -91,7 +91,7 @@ def relax_partials(
             if P.inv_inertia[i] > zero:
                 ke += wp.float64(0.5) * wp.dot(P.w[i], P.w[i]) / P.inv_inertia[i]
             if P.motion[i] == wp.int8(0):
-                fnet = wp.length(P.f[i] + P.f_ext[i])
+                fnet = wp.length(P.f[i] + external_force(P, i))
                 ffree += fnet
                 nfree += one
                 if nc > zero:
@@ -153,7 +153,7 @@ def quickmin_step(P: Particles, i: int, f: wp.vec3d, t: wp.vec3d, dt: wp.float64
     vi = P.v[i]
     wi = P.w[i]
     if P.motion[i] == wp.int8(0):
-        F = f + P.f_ext[i]
+        F = f + external_force(P, i)
         T = t
         ff = wp.dot(F, F)
         vf = wp.dot(vi, F)

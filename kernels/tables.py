@@ -16,7 +16,7 @@ class Particles:
     w: wp.array(dtype=wp.vec3d)  # spin [rad/s] (half step)
     f: wp.array(dtype=wp.vec3d)  # force of this step [N]
     t: wp.array(dtype=wp.vec3d)  # torque of this step [N m]
-    f_ext: wp.array(dtype=wp.vec3d)  # constant external force [N]
+    f_ext: wp.array(dtype=wp.vec3d)  # constant external force [N]; one zero while none is set
     radius: wp.array(dtype=wp.float64)  # [m]
     kn: wp.array(dtype=wp.float64)  # particle normal stiffness [N/m]
     ks: wp.array(dtype=wp.float64)  # particle shear stiffness [N/m]
@@ -51,7 +51,7 @@ class ContactRows:
 
 @wp.struct
 class Candidates:
-    """Neighbour candidate rows (N, capacity) and the rebuild reference state.
+    """Neighbour candidate rows (N, capacity) and the rebuild reference positions.
 
     rows[i, k] is the pair id (in ContactRows) of i's k-th candidate, sorted by partner id;
     -1 after count[i] (and, transiently inside a rebuild, the partner id itself)."""
@@ -59,4 +59,3 @@ class Candidates:
     rows: wp.array2d(dtype=wp.int32)  # pair ids, sorted by partner id; -1 after count[i]
     count: wp.array(dtype=wp.int32)  # candidates of row i
     x_ref: wp.array(dtype=wp.vec3d)  # positions at the last rebuild [m]
-    r_ref: wp.array(dtype=wp.float64)  # radii at the last rebuild [m]

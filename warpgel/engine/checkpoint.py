@@ -46,6 +46,7 @@ def state_dict(sim) -> dict:
 
     unsort(sim)
     d = {name: _array(sim, name).numpy().copy() for name, (_, attr) in STATE_ARRAYS.items() if attr}
+    d["f_ext"] = sim.state.external_forces()  # (N, 3) even while none is set
     d["partner"], d["fs"], d["bond"] = sim.table.mirror()
     d["rho"] = sim.state.rho.copy()
     d["scalars"] = {
@@ -76,9 +77,14 @@ def load_state(sim, d: dict) -> None:
         if attr is None:
             continue
         arr = _array(sim, name)
-        expect = tuple(arr.shape) + ((3,) if arr.dtype == wp.vec3d else ())
+        n = sim.n if name == "f_ext" else arr.shape[0]  # f_ext: one zero until set
+        expect = (n, *arr.shape[1:]) + ((3,) if arr.dtype == wp.vec3d else ())
         if val.shape != expect:
             raise InputError(f"checkpoint array {name} has shape {val.shape}, expected {expect}")
+        if name == "f_ext":
+            if np.any(val != 0) or arr.shape[0] == sim.n:
+                sim.state.set_external_forces(val)
+            continue
         arr.assign(val)
     fs = np.asarray(d["fs"])
     if fs.shape != (sim.n, sim.n_slots, 3):

@@ -2,7 +2,8 @@
 
 A pair (i, j) is a candidate when its surface gap is below skin + reach at the last rebuild.
 Rebuilds happen when the flag is set: by an integrator (commit_position) once a particle
-moved or grew more than skin / 2 since the last one, or on request. Any pair touching (or
+moved more than skin / 2 since the last one, or on request (every radius change requests
+one: set_radii, grow_radii). Any pair touching (or
 within reach) now was therefore a candidate at the last rebuild, and rows are id-sorted, so
 when a rebuild happens never changes a force.
 
@@ -21,8 +22,8 @@ from ..grid import CellList
 
 
 class NeighborList:
-    """Candidate rows (N, capacity) int32 with count (N,), x_ref / r_ref (positions and radii
-    at the last rebuild) and the rebuild flag int32[1] (1 = rebuild before the next force
+    """Candidate rows (N, capacity) int32 with count (N,), x_ref (positions at the last
+    rebuild) and the rebuild flag int32[1] (1 = rebuild before the next force
     evaluation); skin, reach [m]. `status` is the engine's status array (shared);
     `on_change()` is called whenever an array or the cell list is replaced (the owner drops
     its captured graphs and kernel structs)."""
@@ -37,7 +38,6 @@ class NeighborList:
         self.rows = wp.full((n, int(capacity)), -1, dtype=wp.int32, device=device)
         self.count = wp.zeros(n, dtype=wp.int32, device=device)
         self.x_ref = wp.zeros(n, dtype=wp.vec3d, device=device)
-        self.r_ref = wp.zeros(n, dtype=wp.float64, device=device)
         self.flag = wp.ones(1, dtype=wp.int32, device=device)
         self.host_request = True  # a host call asked for the rebuild (Simulation.run does it first)
         self.grid: CellList | None = None
@@ -55,7 +55,7 @@ class NeighborList:
         from ..kernels.tables import Candidates
 
         c = Candidates()
-        c.rows, c.count, c.x_ref, c.r_ref = self.rows, self.count, self.x_ref, self.r_ref
+        c.rows, c.count, c.x_ref = self.rows, self.count, self.x_ref
         return c
 
     def request(self) -> None:

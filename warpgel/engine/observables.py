@@ -92,7 +92,7 @@ def unbalanced_force_ratio(sim) -> float:
     """
     _, fsum, nc = contact_state(sim)
     free = _host(sim, sim.state.motion) == 0
-    fnet = np.linalg.norm(sim.forces + _host(sim, sim.state.f_ext), axis=1)[free]
+    fnet = np.linalg.norm(sim.forces + sim.state.public(sim.state.external_forces()), axis=1)[free]
     total_c = nc.sum()
     if total_c == 0:
         return math.inf

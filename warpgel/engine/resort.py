@@ -47,12 +47,14 @@ PER_PARTICLE = {  # component -> device arrays whose first axis is the particle
         "inv_mass",
         "inv_inertia",
     ),
-    "neighbors": ("rows", "count", "x_ref", "r_ref"),
+    "neighbors": ("rows", "count", "x_ref"),
     "table": ("slot", "fill", "touched"),
 }
 
 
 def _permute(arr: wp.array, order: np.ndarray) -> None:
+    if arr.shape[0] != len(order):  # f_ext while none is set (one zero)
+        return
     arr.assign(np.ascontiguousarray(arr.numpy()[order]))
 
 

@@ -29,7 +29,8 @@ def checked(value, shape, name) -> np.ndarray:
 
 class ParticleState:
     """Positions x [m], velocities v [m/s], spins w [rad/s], forces f [N] and torques t [N m]
-    of the last step, external forces f_ext [N], radius [m], particle stiffnesses kn, ks
+    of the last step, external forces f_ext [N] (one zero until set: 24 B per particle saved
+    where no protocol applies any), radius [m], particle stiffnesses kn, ks
     [N/m], kind, motion (1 = prescribed velocity), inverse mass [1/kg] and inertia
     [1/(kg m^2)], label / rank (module docstring). Masses follow from the density rho
     [kg/m^3] times density_scaling (inertia 2/5 m r^2) unless set explicitly. N never
@@ -68,7 +69,7 @@ class ParticleState:
         self.w = wp.zeros(n, dtype=wp.vec3d, device=d)
         self.f = wp.zeros(n, dtype=wp.vec3d, device=d)
         self.t = wp.zeros(n, dtype=wp.vec3d, device=d)
-        self.f_ext = wp.zeros(n, dtype=wp.vec3d, device=d)
+        self.f_ext = wp.zeros(1, dtype=wp.vec3d, device=d)  # (N,) once set: external_forces()
         self.radius = wp.array(structure.radii, dtype=wp.float64, device=d)
         self.kn = wp.array(kn, dtype=wp.float64, device=d)
         self.ks = wp.array(ks, dtype=wp.float64, device=d)
@@ -81,6 +82,22 @@ class ParticleState:
         self.perm: np.ndarray | None = None  # id stored at each index (None: identity)
         self.rank_host: np.ndarray | None = None  # storage index of each id (None: identity)
         self.masses_from_density()
+
+    def external_forces(self) -> np.ndarray:
+        """f_ext [N] on the host, (N, 3) in storage order (zeros while none was set: the device
+        array is then a single zero, which kernels.integrate.external_force reads as 0)."""
+        if self.f_ext.shape[0] != self.n:
+            return np.zeros((self.n, 3))
+        return self.f_ext.numpy().astype(np.float64)
+
+    def set_external_forces(self, f: np.ndarray) -> bool:
+        """f_ext <- f (N, 3) [N], storage order; True if the array was replaced (the first time
+        forces are set: kernel structs and graphs must then be rebuilt)."""
+        if self.f_ext.shape[0] == self.n:
+            self.f_ext.assign(f)
+            return False
+        self.f_ext = wp.array(f, dtype=wp.vec3d, device=self.device)
+        return True
 
     def spare_positions(self) -> wp.array:
         """The second position buffer of the fused steps (allocated on first use)."""
@@ -159,7 +176,7 @@ class ParticleState:
 
 class StateAccess:
     """Host access to a Simulation's particle state (copies; setters validate). Needs
-    `state` (ParticleState), `n`, `box`, `neighbors` and `request_rebuild()`."""
+    `state` (ParticleState), `n`, `box`, `neighbors`, `request_rebuild()` and `_invalidate()`."""
 
     def _get(self, name: str) -> np.ndarray:
         """The device array `name` of the state as float64, in id order."""
@@ -217,7 +234,8 @@ class StateAccess:
 
     def set_external_force(self, value) -> None:
         """Constant external force per particle [N] ((3,) or (N, 3)), added every step."""
-        self.state.f_ext.assign(self.state.stored(checked(value, (self.n, 3), "external forces")))
+        if self.state.set_external_forces(self.state.stored(checked(value, (self.n, 3), "external forces"))):
+            self._invalidate()
 
     def set_masses(self, masses) -> None:
         """Set masses [kg] (inertia 2/5 m r^2), e.g. a floor on the inertia of void particles."""
