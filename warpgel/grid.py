@@ -88,10 +88,12 @@ class CellList:
     Cells have edges h_a = L_a / dims_a >= cutoff (dims_a = floor(L_a / cutoff), the total
     capped near N cells), so a pair closer than `cutoff` lies in the 3x3x3 block of cells
     around either particle. A build counts the particles of each cell (integer atomics),
-    scans the counts (kernels/scan.py) and scatters the ids into `cell_items` (N,), cell by
-    cell: `cell_end[c]` is the end of cell c's ids (its start is `cell_end[c - 1]`, 0 for
-    c = 0). No cell has a capacity, so none can overflow: 4 (2 cells + N) bytes in all. The
-    bin kernel records the highest occupancy in status[CELL_OCCUPANCY] (a diagnostic). The
+    scans the counts (kernels/scan.py) and scatters the ids cell by cell into `cell_items`:
+    `cell_end[c]` is the end of cell c's ids (its start is `cell_end[c - 1]`, 0 for c = 0).
+    No cell has a capacity, so none can overflow: 4 (2 cells + N) bytes in all.
+    `cell_items` has N + 1 entries: once the candidate rows are built its ids are spent and
+    the engine's pair-table update uses it as scratch (warpgel/engine/contacts.py). The bin
+    kernel records the highest occupancy in status[CELL_OCCUPANCY] (a diagnostic). The
     order of ids inside a cell depends on atomics, but candidate rows are sorted by id, so
     forces never do.
     """
@@ -117,7 +119,8 @@ class CellList:
         self.cutoff = float(cutoff)
         self.device = device
         self.cell_end = wp.zeros(self.n_cells + 1, dtype=wp.int32, device=device)
-        self.cell_items = wp.full(int(n), -1, dtype=wp.int32, device=device)
+        # (N + 1,): after the candidate build the engine's pair-table update uses it as scratch
+        self.cell_items = wp.full(int(n) + 1, -1, dtype=wp.int32, device=device)
         self.block_sums = wp.zeros(n_blocks(self.n_cells), dtype=wp.int32, device=device)
         self.total = wp.zeros(1, dtype=wp.int32, device=device)
 

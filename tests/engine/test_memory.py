@@ -60,5 +60,5 @@ def test_the_cell_list_is_compact():
     """Cell ends and one id per particle: 4 (2 cells + N) bytes, whatever the crowding."""
     sim, _ = _gas()
     g = sim.neighbors.grid
-    assert g.cell_items.shape == (sim.n,)
-    assert g.nbytes <= 4 * (2 * g.n_cells + sim.n) + 8
+    assert g.cell_items.shape == (sim.n + 1,)  # + 1: the pair-table update's scratch
+    assert g.nbytes <= 4 * (2 * g.n_cells + sim.n) + 16

@@ -25,6 +25,7 @@ import numpy as np
 import warp as wp
 
 from ..errors import InputError
+from .status import grown_pairs
 
 PAIRS_PER_PARTICLE = 4  # initial pair-table entries per particle (the table grows by itself)
 
@@ -61,8 +62,8 @@ class ContactTable:
         self.pair_fs = wp.zeros(size, dtype=wp.vec3d, device=device)
         self.pair_state = wp.zeros(size, dtype=wp.int8, device=device)
         self.touched = wp.zeros(n, dtype=wp.int8, device=device)
-        # rebuild scratch: per-particle counts / prefix sums, block sums, totals (need, free)
-        self.offsets = wp.zeros(n + 1, dtype=wp.int32, device=device)
+        # rebuild scratch: block sums, totals (need, free); the per-particle counts / prefix sums
+        # use the cell list's id array, free once the candidate rows are built (`update`)
         self.block_n = wp.zeros(n_blocks(n), dtype=wp.int32, device=device)
         self.block_p = wp.zeros(n_blocks(size), dtype=wp.int32, device=device)
         self.totals = wp.zeros(2, dtype=wp.int32, device=device)
@@ -123,31 +124,32 @@ class ContactTable:
         s = status.read()
         if s[PAIR_OVERFLOW] == 0:
             return False
-        self.grow_pairs(int(1.5 * (self.pair_capacity + int(s[PAIR_OVERFLOW]))) + 64)
+        self.grow_pairs(grown_pairs(self.pair_capacity + int(s[PAIR_OVERFLOW])))
         status.array[PAIR_OVERFLOW : PAIR_OVERFLOW + 1].fill_(0)
         status.array[REBUILDS : REBUILDS + 1].fill_(int(s[REBUILDS]) - 1)
         return True
 
     # ------------------------------------------------------------------ rebuild
-    def update(self, ctx) -> None:
+    def update(self, ctx, offsets: wp.array) -> None:
         """The pair-table part of a neighbour rebuild (device work only, capturable): called
         after the candidate rows were filled with sorted partner ids; leaves them holding
-        pair ids (kernels/pairtable.py)."""
+        pair ids (kernels/pairtable.py). `offsets`: int32 (N + 1,) scratch (the cell list's
+        id array, not read again before the next rebuild bins the particles anew)."""
         from ..kernels import pairtable as kp
         from ..kernels import scan
 
         C, N, dev = ctx.contacts, ctx.candidates, self.device
         p, n = self.pair_capacity, self.n
         wp.launch(kp.release_pairs, p, inputs=[C], device=dev)
-        wp.launch(kp.mark_open, n, inputs=[N, C, self.offsets], device=dev)
-        scan.exclusive_scan(self.offsets, n, self.block_n, self.totals, kp.NEED, dev)
+        wp.launch(kp.mark_open, n, inputs=[N, C, offsets], device=dev)
+        scan.exclusive_scan(offsets, n, self.block_n, self.totals, kp.NEED, dev)
         nb = self.block_p.shape[0]
         wp.launch(kp.free_block_counts, nb, inputs=[C, self.block_p], device=dev)
         wp.launch(scan.scan_sums, 1, inputs=[self.block_p, self.totals, kp.FREE], device=dev)
         wp.launch(kp.free_block_ranks, nb, inputs=[C, self.block_p], device=dev)
-        wp.launch(kp.allocate_pairs, p, inputs=[N, C, self.offsets, self.totals, ctx.status], device=dev)
-        wp.launch(kp.convert_lower, n, inputs=[N, C, self.offsets], device=dev)
-        wp.launch(kp.decode_upper, n, inputs=[N, self.offsets], device=dev)
+        wp.launch(kp.allocate_pairs, p, inputs=[N, C, offsets, self.totals, ctx.status], device=dev)
+        wp.launch(kp.convert_lower, n, inputs=[N, C, offsets], device=dev)
+        wp.launch(kp.decode_upper, n, inputs=[N, offsets], device=dev)
 
     # ------------------------------------------------------------------ host views
     def mirror(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -179,7 +181,7 @@ class ContactTable:
             )
         slot, a, b, f, st = from_mirror(part, np.asarray(fs, dtype=np.float64), np.asarray(bond))
         if len(a) > self.pair_capacity:
-            self.grow_pairs(int(1.5 * len(a)) + 64)
+            self.grow_pairs(grown_pairs(len(a)))
         size = self.pair_capacity
         pad = size - len(a)
         self.slot.assign(slot)
@@ -257,7 +259,7 @@ class ContactTable:
         if len(missing):
             free = np.flatnonzero(a < 0)
             if len(free) < len(missing):
-                self.grow_pairs(int(1.5 * (self.pair_capacity + len(missing))) + 64)
+                self.grow_pairs(grown_pairs(self.pair_capacity + len(missing)))
                 a, b = self.pair_a.numpy(), self.pair_b.numpy()
                 free = np.flatnonzero(a < 0)
             new = free[: len(missing)]

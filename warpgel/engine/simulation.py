@@ -284,7 +284,7 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
     def _rebuild(self) -> None:
         ctx = self.ctx
         self.neighbors.build(ctx)
-        self.table.update(ctx)
+        self.table.update(ctx, self.neighbors.grid.cell_items)  # its ids are spent: scratch
         if self.state.perm is not None:  # candidates in id order (warpgel/engine/resort.py)
             from ..kernels import neighbors as nb
 

@@ -7,7 +7,7 @@ kernels): one device->host copy of the status array, then in this order
    DivergenceError (the messages say what to do);
 2. table growth: when the fullest candidate row (MAX_CANDIDATES) or contact row (MAX_SLOTS)
    passes 75 % of its capacity, that table grows to 1.5 x the fullest row + 8, and the pair
-   table to 1.5 x its entries in use + 64 when they pass 75 % (history kept, graphs dropped,
+   table to 1.2 x its entries in use + 64 when they pass 85 % (history kept, graphs dropped,
    a rebuild requested; growth changes no result);
 3. counters (rebuilds, broken bonds) into sim.diagnostics.
 """
@@ -25,9 +25,19 @@ from ..errors import CapacityError, DivergenceError
 GROW_AT = 0.75  # fill fraction of the fullest row that triggers growth
 
 
+PAIRS_GROW_AT = 0.85  # fill fraction of the pair table that triggers its growth
+
+
 def grown(fullest: int) -> int:
     """New table width for a fullest row of `fullest` entries (fill below 2/3 after)."""
     return int(math.ceil(1.5 * fullest)) + 8
+
+
+def grown_pairs(used: int) -> int:
+    """New pair-table size for `used` entries (fill ~83 % after). Tighter than the rows: the
+    pair table holds a total over all N particles, which changes by a small fraction between
+    two checks, while one row can fill up at once."""
+    return int(math.ceil(1.2 * used)) + 64
 
 
 @dataclass
@@ -119,8 +129,8 @@ def check(sim) -> None:
     slots = grown(int(s[ks.MAX_SLOTS])) if s[ks.MAX_SLOTS] > GROW_AT * sim.n_slots else None
     if cap is not None or slots is not None:
         sim.grow_tables(capacity=cap, contacts=slots)
-    if s[ks.MAX_PAIRS] > GROW_AT * sim.table.pair_capacity:
-        sim.table.grow_pairs(grown(int(s[ks.MAX_PAIRS])) + 56)
+    if s[ks.MAX_PAIRS] > PAIRS_GROW_AT * sim.table.pair_capacity:
+        sim.table.grow_pairs(grown_pairs(int(s[ks.MAX_PAIRS])))
     d = sim.diagnostics
     d.broken_tensile = int(s[ks.BROKEN_TENSILE])
     d.broken_shear = int(s[ks.BROKEN_SHEAR])
