@@ -132,9 +132,13 @@ class VoidExpansion(Protocol):
         max(rho_V 4/3 pi r^3, void_mass_floor m_S kn_V / kn_S)."""
         m = np.full(radii.shape, self.mass_s)
         v = kind == VOID
-        floor = self.void_mass_floor * self.mass_s * self.kn_v / self.kn_s
-        m[v] = np.maximum(self.rho_v * 4.0 / 3.0 * math.pi * radii[v] ** 3, floor)
+        m[v] = np.maximum(self.rho_v * 4.0 / 3.0 * math.pi * radii[v] ** 3, self.void_floor)
         return m
+
+    @property
+    def void_floor(self) -> float:
+        """The void mass floor [kg]: void_mass_floor m_S kn_V / kn_S."""
+        return self.void_mass_floor * self.mass_s * self.kn_v / self.kn_s
 
     # ------------------------------------------------------------------ setup
     def initial_structure(self) -> Structure:
@@ -177,10 +181,16 @@ class VoidExpansion(Protocol):
         return sim
 
     def _grow(self, g: GrowthState) -> None:
-        """New radii (and masses); under timestep = "per_cycle" a new time step from them."""
-        g.sim.set_radii(
-            g.radii, masses=self.masses(g.radii, g.kind)
-        )  # masses only grow: the old step stays safe
+        """New radii (and masses; they only grow: the old step stays safe); under timestep =
+        "per_cycle" a new time step from them. Void growth runs on the device (grow_radii:
+        the radii, masses and inertias of `masses()` to the bit, no host round trip); the
+        blow-up changes the structure radii at a fixed mass and goes through set_radii."""
+        void = g.kind == VOID
+        if g.stage == "growth" and np.any(void):
+            r_v = float(g.radii[void][0])
+            g.sim.grow_radii(VOID, r_v, density=self.rho_v, mass_floor=self.void_floor)
+        else:
+            g.sim.set_radii(g.radii, masses=self.masses(g.radii, g.kind))
         if self.timestep == "per_cycle":
             g.sim.dt = self.safety * g.sim.critical_dt()
 
