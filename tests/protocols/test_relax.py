@@ -121,3 +121,25 @@ def test_from_dict_rejects_unknown_keys():
     assert Relax.from_dict({"mode": "descent"}).mode == "descent"
     with pytest.raises(InputError, match="unknown relax option"):
         Relax.from_dict({"tolerance": 1})
+
+
+def test_relax_reference_stiffness_is_read_in_id_order_after_a_resort():
+    """kn of the measured kinds is taken by id: a re-sorted simulation gives the same k_ref."""
+    import warpgel as wg
+    from warpgel.engine import ContactModel, Simulation
+    from warpgel.protocols.relax import Relax
+
+    rng = np.random.default_rng(3)
+    n = 64
+    kind = (np.arange(n) % 2).astype(np.int8)  # kind 1 (stiff) at odd ids
+    L = 12 * 0.25e-6
+    s = wg.Structure(rng.uniform(0, L, (n, 3)), 0.25e-6, wg.Box.cube(L), kind=kind)
+    model = ContactModel(kn={0: 10.0, 1: 1e3}, density={0: 3690.0, 1: 3690.0})
+    plain, moved = Simulation(s, model, device="cpu"), Simulation(s, model, device="cpu")
+    from warpgel.engine.resort import reorder
+
+    reorder(moved, np.roll(np.arange(n), 1))  # id 0 stored at 1, ...: kinds swap places
+    assert moved.state.perm is not None
+    r = Relax(mode="quickmin", kinds=(0,))
+    assert r._scales(moved) == r._scales(plain)
+    assert r._scales(plain)[1] == 10.0  # the soft kind's kn, not the stiff one's

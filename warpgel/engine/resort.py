@@ -20,8 +20,9 @@ particle still sums its contacts in slot order and its candidates in id order (t
 re-ordered by label after a rebuild: kernels/neighbors.sort_rows_by_label), the Brownian
 noise is drawn per id and the relaxation reduction visits ids in a fixed order. A CPU run
 with re-sorting is therefore bit-identical, in id order, to one without
-(tests/engine/test_resort.py). Mechanics probes that index device arrays by id
-(warpgel/mechanics/engine_access.py) need re-sorting off.
+(tests/engine/test_resort.py). Code that indexes device arrays directly maps ids through
+`state.stored` / `state.public` / `state.rank_host` (warpgel/mechanics/engine_access.py
+re-derives its group arrays after a re-sort; protocols/relax.py reads kn in id order).
 """
 
 from __future__ import annotations

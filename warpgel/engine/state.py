@@ -261,7 +261,8 @@ class StateAccess:
         self.spins = self.spins / math.sqrt(c)
 
     def set_group_velocity(self, ids, velocity) -> None:
-        """Velocity [m/s] (3,) of the particles `ids` (host indices or a device int32 array),
+        """Velocity [m/s] (3,) of the particles `ids` (host particle ids, or a device int32 array
+        of storage indices),
         written on the device; every other velocity, the step context and captured CUDA
         graphs stay as they are (prescribed walls between runs: mark them with
         `set_prescribed` first, which does clear the graphs)."""
@@ -274,6 +275,8 @@ class StateAccess:
                 raise InputError(
                     f"group velocity: particle ids must be in [0, {self.n}), got {idx.min()}..{idx.max()}"
                 )
+            if self.state.rank_host is not None:  # ids -> storage indices (a re-sorted run)
+                idx = self.state.rank_host[idx]
             ids = wp.array(idx.astype(np.int32), dtype=wp.int32, device=self.device)
         if ids.shape[0]:
             wp.launch(

@@ -26,15 +26,20 @@ def _kernels():
 class DeviceProbe:
     """Device buffers and launches for one Simulation (make a new one after replacing `sim`).
 
-    group: (N,) int labels (-1 none, 0..G-1), e.g. sample / lower plate / upper plate.
+    group: (N,) int labels (-1 none, 0..G-1) in particle-id order, e.g. sample / lower plate /
+    upper plate. The device copies follow the engine's storage order (a spatial re-sort,
+    `Simulation(resort=k)`, permutes the arrays; ids are labels): `_sync` re-derives them
+    whenever that order changed.
     """
 
     def __init__(self, sim, group: np.ndarray):
         group = np.asarray(group, dtype=np.int32).reshape(sim.n)
         self.sim = sim
         self.n_groups = int(group.max()) + 1 if group.size else 0
+        self._group_ids = group.copy()  # id order
+        self._perm = False  # storage order the device copies were made for (False: none yet)
+        self._sync()
         d = sim.device
-        self.group = wp.array(group, dtype=wp.int32, device=d)
         self.sigma_v = wp.zeros(sim.n, dtype=wp.mat33d, device=d)
         self.parts = int(min(N_PARTIALS, max(sim.n, 1)))
         g = max(self.n_groups, 1)
@@ -42,14 +47,26 @@ class DeviceProbe:
         self.part_m = wp.zeros((self.parts, g), dtype=wp.mat33d, device=d)
         self.out_f = wp.zeros(g, dtype=wp.vec3d, device=d)
         self.out_m = wp.zeros(g, dtype=wp.mat33d, device=d)
-        self._ids: dict[int, wp.array] = {}
-        for k in range(self.n_groups):
-            self._ids[k] = wp.array(np.flatnonzero(group == k).astype(np.int32), dtype=wp.int32, device=d)
         self._spheres = None
+
+    def _sync(self) -> None:
+        """Group labels and member indices in the current storage order (after a re-sort)."""
+        st = self.sim.state
+        if self._perm is st.perm:
+            return
+        d = self.sim.device
+        group = st.stored(self._group_ids)
+        self.group = wp.array(group, dtype=wp.int32, device=d)
+        self._ids = {
+            k: wp.array(np.flatnonzero(group == k).astype(np.int32), dtype=wp.int32, device=d)
+            for k in range(self.n_groups)
+        }  # storage indices
+        self._perm = st.perm
 
     # ------------------------------------------------------------------ stress per particle
     def particle_stress_volume(self) -> wp.array:
-        """sigma_i V_i = sum_c (x_c - x_i) (x) F_c [N m] of every particle, on the device."""
+        """sigma_i V_i = sum_c (x_c - x_i) (x) F_c [N m] of every particle, on the device (in
+        storage order)."""
         _, _, stress = _kernels()
         s = self.sim
         wp.launch(
@@ -66,6 +83,7 @@ class DeviceProbe:
         """(G, 3) contact force [N] summed over each group, at the current positions."""
         plates, _, _ = _kernels()
         s = self.sim
+        self._sync()
         wp.launch(
             plates.group_force_partials,
             self.parts,
@@ -87,6 +105,7 @@ class DeviceProbe:
         `particle_stress_volume()` if already computed for the current state."""
         plates, _, _ = _kernels()
         s = self.sim
+        self._sync()
         sv = self.particle_stress_volume() if sigma_v is None else sigma_v
         wp.launch(
             plates.group_matrix_partials,
@@ -109,6 +128,7 @@ class DeviceProbe:
         """Prescribed velocity [m/s] of every particle of `group` (already marked prescribed by
         `sim.set_prescribed`), through `Simulation.set_group_velocity`: written on the device
         between runs, captured graphs stay valid."""
+        self._sync()
         self.sim.set_group_velocity(self._ids[group], velocity)
 
     # ------------------------------------------------------------------ measurement spheres
@@ -147,5 +167,7 @@ class DeviceProbe:
 
 
 def stiffnesses(sim) -> tuple[np.ndarray, np.ndarray]:
-    """Per-particle normal and shear stiffness kn, ks [N/m] as resolved by the engine (host copies)."""
-    return sim.state.kn.numpy().astype(np.float64), sim.state.ks.numpy().astype(np.float64)
+    """Per-particle normal and shear stiffness kn, ks [N/m] as resolved by the engine (host copies,
+    in particle-id order)."""
+    st = sim.state
+    return st.public(st.kn.numpy().astype(np.float64)), st.public(st.ks.numpy().astype(np.float64))
