@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One device session in two calls after the Warp upload (carry .devwarp/b, then .devbase + .devdata):
 #   bash tools/gpu_session.sh install tests        CUDA test suite (issues 12, 13, 14, 16)
-#   bash tools/gpu_session.sh shear compare table  N = 8000 shear timing (issue 14), old vs new
+#   bash tools/gpu_session.sh shear compare frame table  N = 8000 shear timing (issue 14), old vs new
 #                                                  engine (issues 12, 16), the ch8 table on the
 #                                                  carried N = 8000 structures (.devdata/ch8)
 # Every step writes its result under $OUT as it finishes.
@@ -21,6 +21,7 @@ for step in "$@"; do
                --cycles 10 --steps-per-cycle 40000 2>&1 | quiet > "$OUT/shear8000.log" ;;
     compare) timeout ${T_COMPARE:-200} python3 benchmarks/engine_compare.py --device cuda --baseline .devbase \
                --sizes ${SIZES:-8000 1000000} --repeat 1 --json "$OUT/compare.json" 2>&1 | quiet > "$OUT/compare.log" ;;
+    frame)   timeout ${T_FRAME:-90} python3 benchmarks/rerun_frame.py --device cuda --fetch-only --sizes 1000000 2>&1 | quiet > "$OUT/frame_fetch.log" ;;
     table)   timeout ${T_TABLE:-240} python3 studies/ch8_table.py --out "$OUT/ch8_shear" --structures .devdata/ch8 \
                --n 8000 --device cuda --jobs ${P:-6} --cycles 10 --steps-per-cycle 40000 2>&1 | quiet | tail -40 > "$OUT/ch8_table.log" ;;
   esac
