@@ -11,7 +11,7 @@ result to both particles.
 import warp as wp
 
 from .space import min_image
-from .tables import Particles
+from .tables import Particles, kn_of, ks_of
 
 
 @wp.struct
@@ -149,10 +149,10 @@ def canonical_pair_force(
         P.w[b],
         P.radius[a],
         P.radius[b],
-        P.kn[a],
-        P.kn[b],
-        P.ks[a],
-        P.ks[b],
+        kn_of(P, a),
+        kn_of(P, b),
+        ks_of(P, a),
+        ks_of(P, b),
         fs_old,
         bonded_old,
         L,
@@ -195,7 +195,7 @@ def contact_load(
         dist = wp.length(d)
         U = ri + rb - dist
         n = d / dist
-        fn_mag = series(kni, P.kn[j]) * U
+        fn_mag = series(kni, kn_of(P, j)) * U
         ca = n * (ri - wp.float64(0.5) * U)
         out.f = -n * fn_mag + fs
         out.t = wp.cross(ca, fs)
@@ -205,7 +205,7 @@ def contact_load(
         dist = wp.length(d)
         U = ra + ri - dist
         n = d / dist
-        fn_mag = series(P.kn[j], kni) * U
+        fn_mag = series(kn_of(P, j), kni) * U
         cb = -n * (ri - wp.float64(0.5) * U)
         out.f = -(-n * fn_mag + fs)
         out.t = -wp.cross(cb, fs)

@@ -25,7 +25,7 @@ import warp as wp
 from .contact_law import Load, Material, PairForce, canonical_pair_force, contact_load, pair_force, series
 from .space import min_image
 from .status import BROKEN_SHEAR, BROKEN_TENSILE, MAX_SLOTS, SLOT_OVERFLOW, raise_max
-from .tables import Candidates, ContactRows, Particles
+from .tables import Candidates, ContactRows, Particles, kn_of
 
 __all__ = ["Load", "Material", "PairForce", "canonical_pair_force", "contact_load", "pair_force", "series"]
 
@@ -171,7 +171,7 @@ def gather_particle(
     ti = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(0.0))
     xi = P.x[i]
     ri = P.radius[i]
-    kni = P.kn[i]
+    kni = kn_of(P, i)
     # 1) contacts open before this step, in slot order (closed ones free their slot)
     fill = int(0)
     for s in range(C.fill[i]):

@@ -5,7 +5,7 @@ import warp as wp
 
 from .contacts import BONDED, has, kind_selected, partner, series
 from .space import min_image
-from .tables import Candidates, ContactRows, Particles
+from .tables import Candidates, ContactRows, Particles, kn_of, ks_of
 
 
 @wp.kernel
@@ -44,8 +44,8 @@ def contact_observables(
             j = partner(C, p, i)
             d = min_image(P.x[j] - P.x[i], L, periodic)
             U = P.radius[i] + P.radius[j] - wp.length(d)
-            kn_pair = series(P.kn[i], P.kn[j])
-            ks_pair = series(P.ks[i], P.ks[j])
+            kn_pair = series(kn_of(P, i), kn_of(P, j))
+            ks_pair = series(ks_of(P, i), ks_of(P, j))
             fn = kn_pair * U
             if U > wp.float64(0.0) or has(C.state[p], BONDED):
                 fsv = C.fs[p]
@@ -79,7 +79,7 @@ def export_contacts(
             d = min_image(P.x[j] - P.x[i], L, periodic)
             U = P.radius[i] + P.radius[j] - wp.length(d)
             overlap_out[i, s] = U
-            fn_out[i, s] = series(P.kn[i], P.kn[j]) * U
+            fn_out[i, s] = series(kn_of(P, i), kn_of(P, j)) * U
 
 
 @wp.kernel

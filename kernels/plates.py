@@ -14,7 +14,7 @@ import warp as wp
 
 from .contacts import BONDED, has, series
 from .space import min_image
-from .tables import ContactRows, Particles
+from .tables import ContactRows, Particles, kn_of
 
 
 @wp.kernel
@@ -41,7 +41,7 @@ def contact_force(
     U = P.radius[a] + P.radius[b] - dist
     F = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(0.0))
     if (U > wp.float64(0.0) or has(C.state[p], BONDED)) and dist > wp.float64(0.0):
-        F = -(d / dist) * (series(P.kn[a], P.kn[b]) * U) + C.fs[p]  # on a
+        F = -(d / dist) * (series(kn_of(P, a), kn_of(P, b)) * U) + C.fs[p]  # on a
         if i != a:
             F = -F
     return F

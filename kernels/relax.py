@@ -16,7 +16,7 @@ import warp as wp
 from .contacts import BONDED, has, kind_selected, partner, series
 from .integrate import commit_position, external_force
 from .space import min_image
-from .tables import Candidates, ContactRows, Particles
+from .tables import Candidates, ContactRows, Particles, kn_of, ks_of
 
 # columns of the reduced (NCOL,) vector
 NET_FORCE_TOUCHING = wp.constant(0)  # sum |F_net| over free selected particles touching something [N]
@@ -71,8 +71,8 @@ def relax_partials(
                     d = min_image(P.x[j] - P.x[i], L, periodic)
                     U = P.radius[i] + P.radius[j] - wp.length(d)
                     if U > zero or has(C.state[q], BONDED):
-                        kn_pair = series(P.kn[i], P.kn[j])
-                        ks_pair = series(P.ks[i], P.ks[j])
+                        kn_pair = series(kn_of(P, i), kn_of(P, j))
+                        ks_pair = series(ks_of(P, i), ks_of(P, j))
                         fn = kn_pair * U
                         fsv = C.fs[q]
                         fs2 = wp.dot(fsv, fsv)

@@ -8,7 +8,7 @@ import warp as wp
 
 from .contacts import BONDED, has, series
 from .space import min_image
-from .tables import ContactRows, Particles
+from .tables import ContactRows, Particles, kn_of
 
 
 @wp.kernel
@@ -33,7 +33,7 @@ def particle_stress(
             U = P.radius[a] + P.radius[b] - dist
             if (U > wp.float64(0.0) or has(C.state[p], BONDED)) and dist > wp.float64(0.0):
                 n = d / dist
-                F = -n * (series(P.kn[a], P.kn[b]) * U) + C.fs[p]  # on a
+                F = -n * (series(kn_of(P, a), kn_of(P, b)) * U) + C.fs[p]  # on a
                 if i == a:
                     s_i = s_i + wp.outer(n * (P.radius[a] - wp.float64(0.5) * U), F)
                 else:

@@ -59,3 +59,20 @@ class Candidates:
     rows: wp.array2d(dtype=wp.int32)  # pair ids, sorted by partner id; -1 after count[i]
     count: wp.array(dtype=wp.int32)  # candidates of row i
     x_ref: wp.array(dtype=wp.vec3d)  # positions at the last rebuild [m]
+
+
+@wp.func
+def kn_of(P: Particles, i: int) -> wp.float64:
+    """Normal stiffness of particle i [N/m]: P.kn is (N,), or a table by kind when the
+    stiffness depends on the kind alone (warpgel/engine/state.by_kind; fewer entries than N)."""
+    if P.kn.shape[0] == P.x.shape[0]:
+        return P.kn[i]
+    return P.kn[int(P.kind[i])]
+
+
+@wp.func
+def ks_of(P: Particles, i: int) -> wp.float64:
+    """Shear stiffness of particle i [N/m] (stored like kn: kn_of)."""
+    if P.ks.shape[0] == P.x.shape[0]:
+        return P.ks[i]
+    return P.ks[int(P.kind[i])]

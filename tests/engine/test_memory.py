@@ -1,10 +1,12 @@
-"""Engine memory: arrays stored only when used (f_ext), the compact cell list."""
+"""Engine memory: arrays stored only when used (f_ext), stiffnesses by kind, the compact cell
+list."""
 
 import numpy as np
+import warp as wp
 
 from warpgel.engine import ContactModel, Simulation
 
-from .helpers import lattice_gas, mass
+from .helpers import lattice_gas, mass, random_packing
 
 
 def _gas(**kw):
@@ -62,3 +64,52 @@ def test_the_cell_list_is_compact():
     g = sim.neighbors.grid
     assert g.cell_items.shape == (sim.n + 1,)  # + 1: the pair-table update's scratch
     assert g.nbytes <= 4 * (2 * g.n_cells + sim.n) + 16
+
+
+def _two_kind_sim(kn, ks):
+    s = random_packing(n=120, phi=0.45, seed=3)  # overlapping: contacts from the first step
+    s.kind = (np.arange(s.n) % 2).astype(np.int8)
+    model = ContactModel(kn=kn, ks=ks, friction=0.3, damping=0.5)
+    return Simulation(s, model, device="cpu", dt=1e-9)
+
+
+def test_stiffnesses_by_kind_are_a_table_and_give_the_same_bits():
+    """kn, ks that depend on the kind alone are stored by kind (2 entries, not N), whether
+    given as a dict or as (N,) arrays; a kn that differs within a kind stays (N,). The kernels
+    read both forms to the same bits: a run with the table equals one with (N,) arrays."""
+    by_kind = _two_kind_sim({0: 100.0, 1: 40.0}, {0: 10.0, 1: 4.0})
+    assert by_kind.state.kn.shape == (2,) and by_kind.state.ks.shape == (2,)
+    kn = np.where(np.arange(120) % 2 == 0, 100.0, 40.0)
+    ks = np.where(np.arange(120) % 2 == 0, 10.0, 4.0)
+    per_particle = _two_kind_sim(kn, ks)
+    assert per_particle.state.kn.shape == (2,)  # same values: also stored by kind
+    for name, v in (("kn", kn), ("ks", ks)):  # force the (N,) form
+        setattr(per_particle.state, name, wp.array(v, dtype=wp.float64, device="cpu"))
+    per_particle._invalidate()
+    kn_mixed = kn.copy()
+    kn_mixed[1] = 41.0  # kind 1 no longer has one value: (N,) storage
+    mixed = _two_kind_sim(kn_mixed, ks)
+    assert mixed.state.kn.shape == (120,) and mixed.state.ks.shape == (2,)
+    np.testing.assert_array_equal(mixed.state.stiffness("kn"), kn_mixed)
+    for sim in (by_kind, per_particle):
+        sim.run(40)
+        np.testing.assert_array_equal(sim.state.stiffness("kn"), kn)
+    assert len(by_kind.contacts()["i"]) > 0
+    np.testing.assert_array_equal(by_kind.positions, per_particle.positions)
+    np.testing.assert_array_equal(by_kind.forces, per_particle.forces)
+    np.testing.assert_array_equal(by_kind.spins, per_particle.spins)
+
+
+def test_stiffness_tables_survive_a_checkpoint():
+    """A checkpoint stores kn, ks per particle (N,) (layout unchanged); loading them gives the
+    table back and the same run."""
+    sim = _two_kind_sim({0: 100.0, 1: 40.0}, {0: 10.0, 1: 4.0})
+    sim.run(10)
+    d = sim.state_dict()
+    assert d["kn"].shape == (120,) and d["ks"].shape == (120,)
+    twin = _two_kind_sim(100.0, 10.0)  # other stiffnesses: the checkpoint sets them
+    twin.load_state(d)
+    assert twin.state.kn.shape == (2,)
+    sim.run(10)
+    twin.run(10)
+    np.testing.assert_array_equal(twin.positions, sim.positions)

@@ -46,6 +46,7 @@ def state_dict(sim) -> dict:
 
     unsort(sim)
     d = {name: _array(sim, name).numpy().copy() for name, (_, attr) in STATE_ARRAYS.items() if attr}
+    d["kn"], d["ks"] = sim.state.stiffness("kn"), sim.state.stiffness("ks")  # (N,) even by kind
     d["f_ext"] = sim.state.external_forces()  # (N, 3) even while none is set
     d["partner"], d["fs"], d["bond"] = sim.table.mirror()
     d["rho"] = sim.state.rho.copy()
@@ -77,7 +78,7 @@ def load_state(sim, d: dict) -> None:
         if attr is None:
             continue
         arr = _array(sim, name)
-        n = sim.n if name == "f_ext" else arr.shape[0]  # f_ext: one zero until set
+        n = sim.n if name in ("f_ext", "kn", "ks") else arr.shape[0]  # f_ext: one zero until set
         expect = (n, *arr.shape[1:]) + ((3,) if arr.dtype == wp.vec3d else ())
         if val.shape != expect:
             raise InputError(f"checkpoint array {name} has shape {val.shape}, expected {expect}")
@@ -85,7 +86,12 @@ def load_state(sim, d: dict) -> None:
             if np.any(val != 0) or arr.shape[0] == sim.n:
                 sim.state.set_external_forces(val)
             continue
+        if name in ("kn", "ks"):  # (N,) or a table by kind: set once the kinds are loaded
+            continue
         arr.assign(val)
+    sim.state.kind_host = np.asarray(d["kind"]).astype(sim.state.kind_host.dtype)
+    for name in ("kn", "ks"):
+        sim.state.set_stiffness(name, np.asarray(d[name], dtype=np.float64))
     fs = np.asarray(d["fs"])
     if fs.shape != (sim.n, sim.n_slots, 3):
         raise InputError(f"checkpoint array fs has shape {fs.shape}, expected {(sim.n, sim.n_slots, 3)}")

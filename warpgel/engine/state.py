@@ -27,15 +27,29 @@ def checked(value, shape, name) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
+def by_kind(values: np.ndarray, kind: np.ndarray) -> np.ndarray:
+    """Per-particle `values` (N,) as a table indexed by kind when they depend on the kind
+    alone (bit for bit) and there are fewer kinds than particles, else `values` itself; the
+    kernels read either form (kernels.tables.kn_of): 16 B per particle saved for kn and ks."""
+    v = np.ascontiguousarray(values, dtype=np.float64)
+    k = np.asarray(kind, dtype=np.int64)
+    if k.size == 0 or k.min() < 0 or k.max() + 1 >= len(v):
+        return v
+    table = np.zeros(int(k.max()) + 1)
+    table[k] = v
+    return table if np.array_equal(table[k].view(np.int64), v.view(np.int64)) else v
+
+
 class ParticleState:
     """Positions x [m], velocities v [m/s], spins w [rad/s], forces f [N] and torques t [N m]
     of the last step, external forces f_ext [N] (one zero until set: 24 B per particle saved
-    where no protocol applies any), radius [m], particle stiffnesses kn, ks
-    [N/m], kind, motion (1 = prescribed velocity), inverse mass [1/kg] and inertia
-    [1/(kg m^2)], label / rank (module docstring). Masses follow from the density rho
-    [kg/m^3] times density_scaling (inertia 2/5 m r^2) unless set explicitly. N never
-    changes, so no array is ever replaced. Host-side arrays (rho, kind_host) are in storage
-    order.
+    where no protocol applies any), radius [m], particle stiffnesses kn, ks [N/m] ((N,), or
+    a table by kind: by_kind; host copies through `stiffness`), kind, motion (1 = prescribed
+    velocity), inverse mass [1/kg] and inertia [1/(kg m^2)], label / rank (module
+    docstring). Masses follow from the density rho [kg/m^3] times density_scaling (inertia
+    2/5 m r^2) unless set explicitly. N never changes; arrays are replaced only when f_ext
+    is first set and when a checkpoint loads kn, ks. Host-side arrays (rho, kind_host) are
+    in storage order.
     """
 
     ARRAYS = (
@@ -71,8 +85,8 @@ class ParticleState:
         self.t = wp.zeros(n, dtype=wp.vec3d, device=d)
         self.f_ext = wp.zeros(1, dtype=wp.vec3d, device=d)  # (N,) once set: external_forces()
         self.radius = wp.array(structure.radii, dtype=wp.float64, device=d)
-        self.kn = wp.array(kn, dtype=wp.float64, device=d)
-        self.ks = wp.array(ks, dtype=wp.float64, device=d)
+        self.kn = wp.array(by_kind(kn, structure.kind), dtype=wp.float64, device=d)  # (N,) or by kind
+        self.ks = wp.array(by_kind(ks, structure.kind), dtype=wp.float64, device=d)
         self.kind = wp.array(structure.kind, dtype=wp.int8, device=d)
         self.motion = wp.zeros(n, dtype=wp.int8, device=d)
         self.inv_mass = wp.zeros(n, dtype=wp.float64, device=d)
@@ -98,6 +112,18 @@ class ParticleState:
             return False
         self.f_ext = wp.array(f, dtype=wp.vec3d, device=self.device)
         return True
+
+    def stiffness(self, name: str) -> np.ndarray:
+        """kn or ks [N/m] per particle on the host, (N,) in storage order (expanded from the
+        table by kind where the device holds one: by_kind)."""
+        a = getattr(self, name).numpy().astype(np.float64)
+        return a if a.shape[0] == self.n else a[self.kind_host]
+
+    def set_stiffness(self, name: str, values: np.ndarray) -> None:
+        """kn or ks <- values (N,) [N/m], storage order (the array is replaced: kernel structs
+        and graphs must be rebuilt)."""
+        v = by_kind(values, self.kind_host)
+        setattr(self, name, wp.array(v, dtype=wp.float64, device=self.device))
 
     def spare_positions(self) -> wp.array:
         """The second position buffer of the fused steps (allocated on first use)."""
@@ -170,7 +196,7 @@ class ParticleState:
         free = (self.motion.numpy() == 0) & (im > 0)
         if not np.any(free):
             return float("inf")
-        k = np.maximum(self.kn.numpy(), 2.5 * self.ks.numpy())[free]
+        k = np.maximum(self.stiffness("kn"), 2.5 * self.stiffness("ks"))[free]
         return float(np.sqrt(1.0 / (im[free] * k)).min())
 
 
