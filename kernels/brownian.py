@@ -27,7 +27,7 @@ import warp as wp
 from .contacts import BONDED, NEW_BOND, OPEN, claim_slot, partner
 from .integrate import commit_position, external_force
 from .space import min_image
-from .tables import Candidates, ContactRows, Particles
+from .tables import Candidates, ContactRows, Particles, label_of
 
 
 @wp.struct
@@ -143,7 +143,7 @@ def bd_integrate(
     i = wp.tid()
     step = counter[i]
     counter[i] = step + 1
-    state = wp.rand_init(wp.int32(wp.rand_init(seed, step)), P.label[i])
+    state = wp.rand_init(wp.int32(wp.rand_init(seed, step)), label_of(P, i))
     a = P.radius[i]
     pi = wp.float64(3.141592653589793)
     dx = P.v[i] * dt

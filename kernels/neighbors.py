@@ -9,7 +9,7 @@ import warp as wp
 
 from .space import min_image
 from .status import CANDIDATE_OVERFLOW, CELL_OCCUPANCY, MAX_CANDIDATES, REBUILDS, raise_max
-from .tables import Candidates, ContactRows, Particles
+from .tables import Candidates, ContactRows, Particles, label_of
 
 
 @wp.kernel
@@ -171,13 +171,13 @@ def sort_rows_by_label(P: Particles, N: Candidates, C: ContactRows):
         p = N.rows[i, k]
         key = int(-1)
         if p >= 0:
-            key = P.label[C.pa[p] + C.pb[p] - i]
+            key = label_of(P, C.pa[p] + C.pb[p] - i)
         m = k
         while m > 0:
             q = N.rows[i, m - 1]
             kq = int(-1)
             if q >= 0:
-                kq = P.label[C.pa[q] + C.pb[q] - i]
+                kq = label_of(P, C.pa[q] + C.pb[q] - i)
             if kq > key:
                 N.rows[i, m] = q
                 m -= 1

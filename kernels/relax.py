@@ -16,7 +16,7 @@ import warp as wp
 from .contacts import BONDED, has, kind_selected, partner, series
 from .integrate import commit_position, external_force
 from .space import min_image
-from .tables import Candidates, ContactRows, Particles, kn_of, ks_of
+from .tables import Candidates, ContactRows, Particles, kn_of, ks_of, rank_of
 
 # columns of the reduced (NCOL,) vector
 NET_FORCE_TOUCHING = wp.constant(0)  # sum |F_net| over free selected particles touching something [N]
@@ -61,7 +61,7 @@ def relax_partials(
     nsel = zero
     l = int(p)
     while l < n:
-        i = P.rank[l]
+        i = rank_of(P, l)
         if kind_selected(kind_mask, P.kind[i]):
             nc = zero
             for s in range(C.fill[i]):

@@ -76,3 +76,20 @@ def ks_of(P: Particles, i: int) -> wp.float64:
     if P.ks.shape[0] == P.x.shape[0]:
         return P.ks[i]
     return P.ks[int(P.kind[i])]
+
+
+@wp.func
+def label_of(P: Particles, i: int) -> int:
+    """The id (label) of the particle stored at i: i itself until a first spatial re-sort
+    (P.label is then one zero: 8 B per particle saved with rank_of)."""
+    if P.label.shape[0] == P.x.shape[0]:
+        return P.label[i]
+    return i
+
+
+@wp.func
+def rank_of(P: Particles, l: int) -> int:
+    """Where the particle of id l is stored (l itself until a first re-sort: label_of)."""
+    if P.rank.shape[0] == P.x.shape[0]:
+        return P.rank[l]
+    return l

@@ -113,3 +113,21 @@ def test_stiffness_tables_survive_a_checkpoint():
     sim.run(10)
     twin.run(10)
     np.testing.assert_array_equal(twin.positions, sim.positions)
+
+
+def test_labels_are_stored_only_while_the_particles_are_resorted():
+    """label / rank are one zero each in id order, (N,) after a re-sort, one zero again once
+    unsorted (a checkpoint); the re-sorted run is the plain one in id order."""
+    from warpgel.engine.resort import unsort
+
+    sim, _ = _gas()
+    plain, _ = _gas()
+    assert sim.state.label.shape == (1,) and sim.state.rank.shape == (1,)
+    sim.resort()
+    assert sim.state.perm is not None and sim.state.label.shape == (sim.n,)
+    np.testing.assert_array_equal(sim.state.label.numpy(), sim.state.perm)
+    sim.run(20)
+    plain.run(20)
+    np.testing.assert_array_equal(sim.positions, plain.positions)
+    unsort(sim)
+    assert sim.state.label.shape == (1,) and sim.state.rank.shape == (1,)

@@ -78,8 +78,7 @@ def reorder(sim, order: np.ndarray) -> None:
     rank[label] = np.arange(sim.n)
     identity = bool(np.all(label == np.arange(sim.n)))
     st.perm, st.rank_host = (None, None) if identity else (label, rank)
-    st.label.assign(label.astype(np.int32))
-    st.rank.assign(rank.astype(np.int32))
+    st.set_labels(None if identity else label)  # one zero each while stored in id order
     flipped = _rename_pairs(t, new)
     for dep in (*sim.force_terms, sim.integrator):
         hook = getattr(dep, "reorder", None)

@@ -4,7 +4,9 @@ Storage order and labels: the arrays hold the particles in a storage order that 
 re-sort (warpgel/engine/resort.py) may change during a run; the particle ids of the public
 API are labels: label[k] is the id of the particle stored at k, rank[id] where it is stored.
 `public(a)` turns a storage-order host array into id order, `stored(a)` the reverse (both
-the identity until the first re-sort). StateAccess returns and takes id order.
+the identity until the first re-sort; until then the device label and rank are one zero
+each, read as the identity by kernels.tables.label_of / rank_of). StateAccess returns and
+takes id order.
 """
 
 from __future__ import annotations
@@ -91,8 +93,8 @@ class ParticleState:
         self.motion = wp.zeros(n, dtype=wp.int8, device=d)
         self.inv_mass = wp.zeros(n, dtype=wp.float64, device=d)
         self.inv_inertia = wp.zeros(n, dtype=wp.float64, device=d)
-        self.label = wp.array(np.arange(n, dtype=np.int32), dtype=wp.int32, device=d)
-        self.rank = wp.array(np.arange(n, dtype=np.int32), dtype=wp.int32, device=d)
+        self.label = wp.zeros(1, dtype=wp.int32, device=d)  # (N,) after a first re-sort: set_labels
+        self.rank = wp.zeros(1, dtype=wp.int32, device=d)
         self.perm: np.ndarray | None = None  # id stored at each index (None: identity)
         self.rank_host: np.ndarray | None = None  # storage index of each id (None: identity)
         self.masses_from_density()
@@ -134,6 +136,19 @@ class ParticleState:
     def swap_positions(self) -> None:
         """x <-> the spare buffer (after a fused step wrote the new positions there)."""
         self.x, self.x_spare = self.x_spare, self.x
+
+    def set_labels(self, label: np.ndarray | None) -> None:
+        """Device label / rank maps for the ids stored at each index (`label`, None: the
+        identity, stored as one zero each that kernels.tables.label_of reads as i)."""
+        d = self.device
+        if label is None:
+            self.label = wp.zeros(1, dtype=wp.int32, device=d)
+            self.rank = wp.zeros(1, dtype=wp.int32, device=d)
+            return
+        rank = np.empty_like(label)
+        rank[label] = np.arange(self.n)
+        self.label = wp.array(label.astype(np.int32), dtype=wp.int32, device=d)
+        self.rank = wp.array(rank.astype(np.int32), dtype=wp.int32, device=d)
 
     def public(self, a: np.ndarray) -> np.ndarray:
         """A storage-order host array (first axis N) in id order."""
