@@ -15,7 +15,8 @@ Prints particle-steps per second and device bytes per particle for N = 8 000, 10
 Then: friction 0.3, local damping 0.7, bond strengths 1e-4 / 1e-6 N, random initial velocities.
 ``--resort`` re-sorts the device arrays along a Morton curve before timing (ids stay labels:
 what Simulation(resort=k) does during a run); ``--no-fuse`` times the contact gather and the
-integrator as two kernels instead of one (bit-identical either way).
+integrator as two kernels instead of one on CUDA (bit-identical either way; the CPU never
+fuses by default: Simulation.fuse).
 
     python benchmarks/dem_step.py --device cuda --sizes 8000 100000 1000000 [--packing lattice]
 
@@ -128,7 +129,7 @@ def bench(
     kind: str = "random",
     sort: bool = False,
     resort: bool = False,
-    fuse: bool = True,
+    fuse: bool | None = None,
 ) -> dict:
     t0 = time.perf_counter()
     if kind == "random":
@@ -140,7 +141,8 @@ def bench(
         kn=100.0, ks=10.0, friction=0.3, damping=0.7, bond_normal_strength=1e-4, bond_shear_strength=1e-6
     )
     sim = Simulation(s, model, device=device, capacity=16, contacts=12)
-    sim.fuse = fuse
+    if fuse is not None:
+        sim.fuse = fuse  # default: fused on CUDA, not on the CPU (Simulation.fuse)
     nb = sim.install_bonds(eps=0.01 if kind == "random" else 0.0)
     sim.velocities = np.random.default_rng(1).normal(scale=1e-3, size=(sim.n, 3))
     if resort:
@@ -152,19 +154,20 @@ def bench(
     wp.synchronize_device(device)
     dt = time.perf_counter() - t0
     c = sim.contacts()
+    nbytes = device_bytes(sim)  # before the profile, which allocates the fused step's buffer
     parts = profile(sim, device) if wp.get_device(device).is_cuda else {}
     return {
         "kernel_ms": parts,
         "packing": kind,
         **info,
         "resorted": resort,
-        "fused": fuse,
+        "fused": sim.fuse,
         "n": sim.n,
         "device": wdev.describe(device),
         "steps": steps,
         "seconds": dt,
         "particle_steps_per_s": sim.n * steps / dt,
-        "bytes_per_particle": device_bytes(sim) / sim.n,
+        "bytes_per_particle": nbytes / sim.n,
         "bonds_per_particle": 2 * nb / sim.n,
         "contacts_per_particle": 2 * len(c["i"]) / sim.n,
         "rebuilds": sim.diagnostics.rebuilds,
@@ -188,7 +191,8 @@ def main() -> None:
     rows = []
     for n in args.sizes:
         steps = args.steps or (2000 if wp.get_device(dev).is_cuda else 50)
-        rows.append(bench(n, dev, steps, args.chunk, args.packing, args.sort, args.resort, not args.no_fuse))
+        fuse = False if args.no_fuse else None
+        rows.append(bench(n, dev, steps, args.chunk, args.packing, args.sort, args.resort, fuse))
         r = rows[-1]
         name = r["packing"] + (" sorted" if r.get("sorted") else "") + (" resorted" if args.resort else "")
         print(

@@ -131,3 +131,15 @@ def test_labels_are_stored_only_while_the_particles_are_resorted():
     np.testing.assert_array_equal(sim.positions, plain.positions)
     unsort(sim)
     assert sim.state.label.shape == (1,) and sim.state.rank.shape == (1,)
+
+
+def test_a_cpu_run_allocates_no_spare_position_buffer():
+    """The fused step (and its second position buffer, 24 B per particle) is a CUDA default;
+    a CPU Simulation fuses only when asked to."""
+    sim, _ = _gas()
+    assert sim.fuse is False
+    sim.run(4)
+    assert getattr(sim.state, "x_spare", None) is None
+    sim.fuse = True
+    sim.run(2)
+    assert sim.state.x_spare is not None

@@ -12,7 +12,9 @@ class StepOptions:
     def fuse(self) -> bool:
         """Fuse the contact gather with the integrator step when no force term runs between
         them and the integrator offers it (DampedLeapfrog, QuickMin): one kernel less per step,
-        bit-identical results (kernels/fused.py). Default True."""
+        bit-identical results (kernels/fused.py). Default: on for CUDA devices (one launch less
+        per step where a thesis-scale step is launch-bound), off on the CPU, where it measured
+        no gain and its second position buffer would cost 24 B per particle."""
         return self._fuse
 
     @fuse.setter

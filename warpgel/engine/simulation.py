@@ -146,7 +146,7 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
         self.use_graph = bool(graph)
         self._graphs = GraphCache()
         self._ctxs: dict[int, StepContext] = {}  # by position buffer (fused steps swap them)
-        self._fuse = True
+        self._fuse = wp.get_device(self.device).is_cuda  # StepOptions.fuse: why not on the CPU
         self._fusing = False
         self._probe: Probe | None = None
         self._dt: float | None = None
