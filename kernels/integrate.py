@@ -13,7 +13,7 @@ import warp as wp
 
 from .space import min_image, wrap
 from .status import LEFT_BOX, NON_FINITE
-from .tables import Candidates, Particles
+from .tables import Candidates, Particles, inv_inertia_of, inv_mass_of
 
 
 @wp.func
@@ -116,8 +116,8 @@ def damped_step(
     if P.motion[i] == wp.int8(0):
         F = damp(f + external_force(P, i), vi, alpha)
         T = damp(t, wi, alpha)
-        vi = vi + F * (P.inv_mass[i] * dt)
-        wi = wi + T * (P.inv_inertia[i] * dt)
+        vi = vi + F * (inv_mass_of(P, i) * dt)
+        wi = wi + T * (inv_inertia_of(P, i) * dt)
         P.v[i] = vi
         P.w[i] = wi
     return P.x[i] + vi * dt
@@ -148,9 +148,15 @@ def grow_kind(
     i = wp.tid()
     if i == 0:
         rebuild[0] = 1
+    r = radius
+    m = wp.max(c_mass * wp.pow(r, wp.float64(3.0)) * scaling, floor)
+    per_particle = P.inv_mass.shape[0] == P.x.shape[0]
+    k = int(kind)
     if P.kind[i] == kind:
-        r = radius
-        m = wp.max(c_mass * wp.pow(r, wp.float64(3.0)) * scaling, floor)
         P.radius[i] = r
-        P.inv_mass[i] = wp.float64(1.0) / m
-        P.inv_inertia[i] = wp.float64(1.0) / (wp.float64(0.4) * m * r * r)
+    if (per_particle and P.kind[i] == kind) or (not per_particle and i == 0 and k < P.inv_mass.shape[0]):
+        q = i
+        if not per_particle:  # a table by kind: its entry for `kind` (kernels.tables.at_kind)
+            q = k
+        P.inv_mass[q] = wp.float64(1.0) / m
+        P.inv_inertia[q] = wp.float64(1.0) / (wp.float64(0.4) * m * r * r)

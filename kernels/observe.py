@@ -5,15 +5,15 @@ import warp as wp
 
 from .contacts import BONDED, has, kind_selected, partner, series
 from .space import min_image
-from .tables import Candidates, ContactRows, Particles, kn_of, ks_of
+from .tables import Candidates, ContactRows, Particles, inv_inertia_of, inv_mass_of, kn_of, ks_of
 
 
 @wp.kernel
 def kinetic(P: Particles, ke_t: wp.array(dtype=wp.float64), ke_r: wp.array(dtype=wp.float64)):
     """Per-particle translational and rotational kinetic energy [J] (0 for infinite mass)."""
     i = wp.tid()
-    im = P.inv_mass[i]
-    ii = P.inv_inertia[i]
+    im = inv_mass_of(P, i)
+    ii = inv_inertia_of(P, i)
     ke_t[i] = wp.float64(0.0)
     ke_r[i] = wp.float64(0.0)
     if im > wp.float64(0.0):

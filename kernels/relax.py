@@ -16,7 +16,7 @@ import warp as wp
 from .contacts import BONDED, has, kind_selected, partner, series
 from .integrate import commit_position, external_force
 from .space import min_image
-from .tables import Candidates, ContactRows, Particles, kn_of, ks_of, rank_of
+from .tables import Candidates, ContactRows, Particles, inv_inertia_of, inv_mass_of, kn_of, ks_of, rank_of
 
 # columns of the reduced (NCOL,) vector
 NET_FORCE_TOUCHING = wp.constant(0)  # sum |F_net| over free selected particles touching something [N]
@@ -86,10 +86,10 @@ def relax_partials(
                             usum += U
                             umax = wp.max(umax, U)
             ncon += nc
-            if P.inv_mass[i] > zero:
-                ke += wp.float64(0.5) * wp.dot(P.v[i], P.v[i]) / P.inv_mass[i]
-            if P.inv_inertia[i] > zero:
-                ke += wp.float64(0.5) * wp.dot(P.w[i], P.w[i]) / P.inv_inertia[i]
+            if inv_mass_of(P, i) > zero:
+                ke += wp.float64(0.5) * wp.dot(P.v[i], P.v[i]) / inv_mass_of(P, i)
+            if inv_inertia_of(P, i) > zero:
+                ke += wp.float64(0.5) * wp.dot(P.w[i], P.w[i]) / inv_inertia_of(P, i)
             if P.motion[i] == wp.int8(0):
                 fnet = wp.length(P.f[i] + external_force(P, i))
                 ffree += fnet
@@ -167,8 +167,8 @@ def quickmin_step(P: Particles, i: int, f: wp.vec3d, t: wp.vec3d, dt: wp.float64
             wi = T * (wt / tt)
         else:
             wi = wp.vec3d(zero, zero, zero)
-        vi = vi + F * (P.inv_mass[i] * dt)
-        wi = wi + T * (P.inv_inertia[i] * dt)
+        vi = vi + F * (inv_mass_of(P, i) * dt)
+        wi = wi + T * (inv_inertia_of(P, i) * dt)
         P.v[i] = vi
         P.w[i] = wi
     return P.x[i] + vi * dt

@@ -62,20 +62,37 @@ class Candidates:
 
 
 @wp.func
+def at_kind(a: wp.array(dtype=wp.float64), kind: wp.array(dtype=wp.int8), i: int) -> wp.float64:
+    """Particle i's entry of a per-particle float64 array that is either (N,) or a table by
+    kind (fewer entries than N: warpgel/engine/state.by_kind, when the values depend on the
+    kind alone): kn, ks, inv_mass, inv_inertia."""
+    if a.shape[0] == kind.shape[0]:
+        return a[i]
+    return a[int(kind[i])]
+
+
+@wp.func
 def kn_of(P: Particles, i: int) -> wp.float64:
-    """Normal stiffness of particle i [N/m]: P.kn is (N,), or a table by kind when the
-    stiffness depends on the kind alone (warpgel/engine/state.by_kind; fewer entries than N)."""
-    if P.kn.shape[0] == P.x.shape[0]:
-        return P.kn[i]
-    return P.kn[int(P.kind[i])]
+    """Normal stiffness of particle i [N/m] (at_kind)."""
+    return at_kind(P.kn, P.kind, i)
 
 
 @wp.func
 def ks_of(P: Particles, i: int) -> wp.float64:
-    """Shear stiffness of particle i [N/m] (stored like kn: kn_of)."""
-    if P.ks.shape[0] == P.x.shape[0]:
-        return P.ks[i]
-    return P.ks[int(P.kind[i])]
+    """Shear stiffness of particle i [N/m] (at_kind)."""
+    return at_kind(P.ks, P.kind, i)
+
+
+@wp.func
+def inv_mass_of(P: Particles, i: int) -> wp.float64:
+    """Inverse mass of particle i [1/kg] (at_kind)."""
+    return at_kind(P.inv_mass, P.kind, i)
+
+
+@wp.func
+def inv_inertia_of(P: Particles, i: int) -> wp.float64:
+    """Inverse moment of inertia of particle i [1/(kg m^2)] (at_kind)."""
+    return at_kind(P.inv_inertia, P.kind, i)
 
 
 @wp.func

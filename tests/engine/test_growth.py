@@ -60,7 +60,9 @@ def test_device_growth_equals_host_radii_and_masses_bit_for_bit():
     host, dev = _grow(False), _grow(True)
     for name in ("radii", "masses", "positions", "velocities", "spins"):
         np.testing.assert_array_equal(getattr(dev, name), getattr(host, name))
-    np.testing.assert_array_equal(dev.state.inv_inertia.numpy(), host.state.inv_inertia.numpy())
+    np.testing.assert_array_equal(
+        dev.state.per_particle("inv_inertia"), host.state.per_particle("inv_inertia")
+    )
     np.testing.assert_array_equal(dev.bonds(), host.bonds())
     assert dev.radii.max() == pytest.approx(1.8 * R) and dev.strain_energy() > 0
 
@@ -73,7 +75,7 @@ def test_grown_masses_follow_density_scaling_and_the_floor():
     v = sim.kinds == 1
     np.testing.assert_allclose(sim.masses[v], m_void, rtol=1e-14)
     np.testing.assert_allclose(
-        1 / sim.state.inv_inertia.numpy()[v], 0.4 * m_void * (0.5 * R) ** 2, rtol=1e-14
+        1 / sim.state.per_particle("inv_inertia")[v], 0.4 * m_void * (0.5 * R) ** 2, rtol=1e-14
     )
     assert np.all(sim.radii[~v] == R)  # the other kind is untouched
     sim.grow_radii(1, 0.6 * R, density=RHO_V, mass_floor=10 * m_void)

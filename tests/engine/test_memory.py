@@ -74,26 +74,28 @@ def _two_kind_sim(kn, ks):
 
 
 def test_stiffnesses_by_kind_are_a_table_and_give_the_same_bits():
-    """kn, ks that depend on the kind alone are stored by kind (2 entries, not N), whether
+    """kn, ks (and inverse masses) that depend on the kind alone are stored by kind (2 entries, not N), whether
     given as a dict or as (N,) arrays; a kn that differs within a kind stays (N,). The kernels
     read both forms to the same bits: a run with the table equals one with (N,) arrays."""
     by_kind = _two_kind_sim({0: 100.0, 1: 40.0}, {0: 10.0, 1: 4.0})
     assert by_kind.state.kn.shape == (2,) and by_kind.state.ks.shape == (2,)
+    assert by_kind.state.inv_mass.shape == (2,)  # one radius and density per kind: masses too
     kn = np.where(np.arange(120) % 2 == 0, 100.0, 40.0)
     ks = np.where(np.arange(120) % 2 == 0, 10.0, 4.0)
     per_particle = _two_kind_sim(kn, ks)
     assert per_particle.state.kn.shape == (2,)  # same values: also stored by kind
-    for name, v in (("kn", kn), ("ks", ks)):  # force the (N,) form
+    im, ii = per_particle.state.per_particle("inv_mass"), per_particle.state.per_particle("inv_inertia")
+    for name, v in (("kn", kn), ("ks", ks), ("inv_mass", im), ("inv_inertia", ii)):  # (N,) form
         setattr(per_particle.state, name, wp.array(v, dtype=wp.float64, device="cpu"))
     per_particle._invalidate()
     kn_mixed = kn.copy()
     kn_mixed[1] = 41.0  # kind 1 no longer has one value: (N,) storage
     mixed = _two_kind_sim(kn_mixed, ks)
     assert mixed.state.kn.shape == (120,) and mixed.state.ks.shape == (2,)
-    np.testing.assert_array_equal(mixed.state.stiffness("kn"), kn_mixed)
+    np.testing.assert_array_equal(mixed.state.per_particle("kn"), kn_mixed)
     for sim in (by_kind, per_particle):
         sim.run(40)
-        np.testing.assert_array_equal(sim.state.stiffness("kn"), kn)
+        np.testing.assert_array_equal(sim.state.per_particle("kn"), kn)
     assert len(by_kind.contacts()["i"]) > 0
     np.testing.assert_array_equal(by_kind.positions, per_particle.positions)
     np.testing.assert_array_equal(by_kind.forces, per_particle.forces)

@@ -86,7 +86,7 @@ class BrownianIntegrator:
         self.temperature = float(temperature)
         self.viscosity = float(viscosity)
         self.seed = int(sim.seed if seed is None else seed) % (2**31 - 1)  # a Warp int32 seed
-        self.rotation = bool(np.any(sim.state.stiffness("ks") > 0)) if rotation is None else bool(rotation)
+        self.rotation = bool(np.any(sim.state.per_particle("ks") > 0)) if rotation is None else bool(rotation)
         self.noise = float(noise)
         self.counter = wp.zeros(sim.n, dtype=wp.int32, device=sim.device)
 

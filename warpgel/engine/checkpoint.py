@@ -32,6 +32,7 @@ STATE_ARRAYS = {
     "bond": ("table", None),
     "status": ("status", "array"),
 }
+BY_KIND = ("kn", "ks", "inv_mass", "inv_inertia")  # (N,) or a table by kind (state.by_kind)
 
 
 def _array(sim, name: str) -> wp.array:
@@ -46,7 +47,8 @@ def state_dict(sim) -> dict:
 
     unsort(sim)
     d = {name: _array(sim, name).numpy().copy() for name, (_, attr) in STATE_ARRAYS.items() if attr}
-    d["kn"], d["ks"] = sim.state.stiffness("kn"), sim.state.stiffness("ks")  # (N,) even by kind
+    for name in BY_KIND:
+        d[name] = sim.state.per_particle(name)  # (N,) even where stored by kind
     d["f_ext"] = sim.state.external_forces()  # (N, 3) even while none is set
     d["partner"], d["fs"], d["bond"] = sim.table.mirror()
     d["rho"] = sim.state.rho.copy()
@@ -78,7 +80,7 @@ def load_state(sim, d: dict) -> None:
         if attr is None:
             continue
         arr = _array(sim, name)
-        n = sim.n if name in ("f_ext", "kn", "ks") else arr.shape[0]  # f_ext: one zero until set
+        n = sim.n if name == "f_ext" or name in BY_KIND else arr.shape[0]  # f_ext: one zero until set
         expect = (n, *arr.shape[1:]) + ((3,) if arr.dtype == wp.vec3d else ())
         if val.shape != expect:
             raise InputError(f"checkpoint array {name} has shape {val.shape}, expected {expect}")
@@ -86,12 +88,12 @@ def load_state(sim, d: dict) -> None:
             if np.any(val != 0) or arr.shape[0] == sim.n:
                 sim.state.set_external_forces(val)
             continue
-        if name in ("kn", "ks"):  # (N,) or a table by kind: set once the kinds are loaded
+        if name in BY_KIND:  # (N,) or a table by kind: set once the kinds are loaded
             continue
         arr.assign(val)
     sim.state.kind_host = np.asarray(d["kind"]).astype(sim.state.kind_host.dtype)
-    for name in ("kn", "ks"):
-        sim.state.set_stiffness(name, np.asarray(d[name], dtype=np.float64))
+    for name in BY_KIND:
+        sim.state.set_per_particle(name, np.asarray(d[name], dtype=np.float64))
     fs = np.asarray(d["fs"])
     if fs.shape != (sim.n, sim.n_slots, 3):
         raise InputError(f"checkpoint array fs has shape {fs.shape}, expected {(sim.n, sim.n_slots, 3)}")

@@ -56,7 +56,7 @@ def _check_dt(sim, sel: np.ndarray, m: float) -> None:
         return
     st = sim.state
     if getattr(st, "_stiff_host", None) is None:
-        st._stiff_host = np.maximum(st.stiffness("kn"), 2.5 * st.stiffness("ks"))
+        st._stiff_host = np.maximum(st.per_particle("kn"), 2.5 * st.per_particle("ks"))
     free = sel & (st.motion.numpy() == 0)
     if np.any(free):
         crit = float(np.sqrt(m / st._stiff_host[free].max()))

@@ -137,7 +137,7 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
             capacity=int(capacity),
             status=self.status.array,
         )
-        self.table.on_change = self.neighbors.on_change = self._invalidate
+        self.table.on_change = self.neighbors.on_change = self.state.on_change = self._invalidate
         self.step_count = 0
         self.time = 0.0
         self.diagnostics = Diagnostics()

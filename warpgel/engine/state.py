@@ -91,8 +91,8 @@ class ParticleState:
         self.ks = wp.array(by_kind(ks, structure.kind), dtype=wp.float64, device=d)
         self.kind = wp.array(structure.kind, dtype=wp.int8, device=d)
         self.motion = wp.zeros(n, dtype=wp.int8, device=d)
-        self.inv_mass = wp.zeros(n, dtype=wp.float64, device=d)
-        self.inv_inertia = wp.zeros(n, dtype=wp.float64, device=d)
+        self.on_change = lambda: None  # an array was replaced (set_per_particle)
+        self.inv_mass = self.inv_inertia = None  # (N,) or by kind: masses_from_density
         self.label = wp.zeros(1, dtype=wp.int32, device=d)  # (N,) after a first re-sort: set_labels
         self.rank = wp.zeros(1, dtype=wp.int32, device=d)
         self.perm: np.ndarray | None = None  # id stored at each index (None: identity)
@@ -115,17 +115,23 @@ class ParticleState:
         self.f_ext = wp.array(f, dtype=wp.vec3d, device=self.device)
         return True
 
-    def stiffness(self, name: str) -> np.ndarray:
-        """kn or ks [N/m] per particle on the host, (N,) in storage order (expanded from the
-        table by kind where the device holds one: by_kind)."""
+    def per_particle(self, name: str) -> np.ndarray:
+        """kn, ks, inv_mass or inv_inertia on the host, (N,) in storage order (expanded from
+        the table by kind where the device holds one: by_kind)."""
         a = getattr(self, name).numpy().astype(np.float64)
         return a if a.shape[0] == self.n else a[self.kind_host]
 
-    def set_stiffness(self, name: str, values: np.ndarray) -> None:
-        """kn or ks <- values (N,) [N/m], storage order (the array is replaced: kernel structs
-        and graphs must be rebuilt)."""
+    def set_per_particle(self, name: str, values: np.ndarray) -> None:
+        """kn, ks, inv_mass or inv_inertia <- values (N,), storage order: stored by kind where
+        they allow it (by_kind); in place if the form is unchanged, else the array is replaced
+        and `on_change()` called (kernel structs and graphs must be rebuilt)."""
         v = by_kind(values, self.kind_host)
+        a = getattr(self, name, None)
+        if a is not None and a.shape[0] == len(v):
+            a.assign(v)
+            return
         setattr(self, name, wp.array(v, dtype=wp.float64, device=self.device))
+        self.on_change()
 
     def spare_positions(self) -> wp.array:
         """The second position buffer of the fused steps (allocated on first use)."""
@@ -172,8 +178,8 @@ class ParticleState:
         """m = rho 4/3 pi r^3 density_scaling, inertia 2/5 m r^2 from the current radii."""
         r = self.radius.numpy().astype(np.float64)
         m = self.rho * (4.0 / 3.0) * np.pi * r**3 * self.density_scaling
-        self.inv_mass.assign(1.0 / m)
-        self.inv_inertia.assign(1.0 / (0.4 * m * r * r))
+        self.set_per_particle("inv_mass", 1.0 / m)
+        self.set_per_particle("inv_inertia", 1.0 / (0.4 * m * r * r))
 
     def set_masses(self, masses) -> None:
         """Masses [kg] (inertia 2/5 m r^2 from the current radii)."""
@@ -181,12 +187,12 @@ class ParticleState:
         if np.any(m <= 0):
             raise InputError("masses must be positive")
         r = self.radius.numpy().astype(np.float64)
-        self.inv_mass.assign(1.0 / m)
-        self.inv_inertia.assign(1.0 / (0.4 * m * r * r))
+        self.set_per_particle("inv_mass", 1.0 / m)
+        self.set_per_particle("inv_inertia", 1.0 / (0.4 * m * r * r))
 
     def masses(self) -> np.ndarray:
         """Masses [kg] (inf where the inverse mass is 0)."""
-        im = self.inv_mass.numpy()
+        im = self.per_particle("inv_mass")
         with np.errstate(divide="ignore"):
             return np.where(im > 0, 1.0 / im, np.inf)
 
@@ -207,11 +213,11 @@ class ParticleState:
 
     def critical_dt(self) -> float:
         """min over free particles of sqrt(m / max(kn, 2.5 ks)) [s] (inf if none is free)."""
-        im = self.inv_mass.numpy()
+        im = self.per_particle("inv_mass")
         free = (self.motion.numpy() == 0) & (im > 0)
         if not np.any(free):
             return float("inf")
-        k = np.maximum(self.stiffness("kn"), 2.5 * self.stiffness("ks"))[free]
+        k = np.maximum(self.per_particle("kn"), 2.5 * self.per_particle("ks"))[free]
         return float(np.sqrt(1.0 / (im[free] * k)).min())
 
 

@@ -170,4 +170,4 @@ def stiffnesses(sim) -> tuple[np.ndarray, np.ndarray]:
     """Per-particle normal and shear stiffness kn, ks [N/m] as resolved by the engine (host copies,
     in particle-id order)."""
     st = sim.state
-    return st.public(st.stiffness("kn")), st.public(st.stiffness("ks"))
+    return st.public(st.per_particle("kn")), st.public(st.per_particle("ks"))

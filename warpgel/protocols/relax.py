@@ -274,7 +274,7 @@ class Relax:
         if not np.any(sel):
             sel = np.ones(sim.n, dtype=bool)
         length = self.length if self.length is not None else float(sim.radii[sel].max())
-        kn = sim.state.public(sim.state.stiffness("kn"))  # id order, as sel
+        kn = sim.state.public(sim.state.per_particle("kn"))  # id order, as sel
         k = self.stiffness if self.stiffness is not None else float(kn[sel].max())
         return length, k
 
