@@ -74,9 +74,10 @@ def _two_kind_sim(kn, ks):
 
 
 def test_stiffnesses_by_kind_are_a_table_and_give_the_same_bits():
-    """kn, ks (and inverse masses) that depend on the kind alone are stored by kind (2 entries, not N), whether
-    given as a dict or as (N,) arrays; a kn that differs within a kind stays (N,). The kernels
-    read both forms to the same bits: a run with the table equals one with (N,) arrays."""
+    """kn, ks (and inverse masses) that depend on the kind alone are stored by kind (2
+    entries, not N), whether given as a dict or as (N,) arrays; a kn that differs within a
+    kind stays (N,). The kernels read both forms to the same bits: a run with the tables
+    equals one with (N,) arrays."""
     by_kind = _two_kind_sim({0: 100.0, 1: 40.0}, {0: 10.0, 1: 4.0})
     assert by_kind.state.kn.shape == (2,) and by_kind.state.ks.shape == (2,)
     assert by_kind.state.inv_mass.shape == (2,)  # one radius and density per kind: masses too
