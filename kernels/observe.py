@@ -5,15 +5,15 @@ import warp as wp
 
 from .contacts import BONDED, has, kind_selected, partner, series
 from .space import min_image
-from .tables import Candidates, ContactRows, Particles
+from .tables import Candidates, ContactRows, Particles, inv_inertia_of, inv_mass_of, kn_of, ks_of
 
 
 @wp.kernel
 def kinetic(P: Particles, ke_t: wp.array(dtype=wp.float64), ke_r: wp.array(dtype=wp.float64)):
     """Per-particle translational and rotational kinetic energy [J] (0 for infinite mass)."""
     i = wp.tid()
-    im = P.inv_mass[i]
-    ii = P.inv_inertia[i]
+    im = inv_mass_of(P, i)
+    ii = inv_inertia_of(P, i)
     ke_t[i] = wp.float64(0.0)
     ke_r[i] = wp.float64(0.0)
     if im > wp.float64(0.0):
@@ -44,8 +44,8 @@ def contact_observables(
             j = partner(C, p, i)
             d = min_image(P.x[j] - P.x[i], L, periodic)
             U = P.radius[i] + P.radius[j] - wp.length(d)
-            kn_pair = series(P.kn[i], P.kn[j])
-            ks_pair = series(P.ks[i], P.ks[j])
+            kn_pair = series(kn_of(P, i), kn_of(P, j))
+            ks_pair = series(ks_of(P, i), ks_of(P, j))
             fn = kn_pair * U
             if U > wp.float64(0.0) or has(C.state[p], BONDED):
                 fsv = C.fs[p]
@@ -79,7 +79,7 @@ def export_contacts(
             d = min_image(P.x[j] - P.x[i], L, periodic)
             U = P.radius[i] + P.radius[j] - wp.length(d)
             overlap_out[i, s] = U
-            fn_out[i, s] = series(P.kn[i], P.kn[j]) * U
+            fn_out[i, s] = series(kn_of(P, i), kn_of(P, j)) * U
 
 
 @wp.kernel

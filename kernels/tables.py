@@ -59,3 +59,54 @@ class Candidates:
     rows: wp.array2d(dtype=wp.int32)  # pair ids, sorted by partner id; -1 after count[i]
     count: wp.array(dtype=wp.int32)  # candidates of row i
     x_ref: wp.array(dtype=wp.vec3d)  # positions at the last rebuild [m]
+
+
+@wp.func
+def at_kind(a: wp.array(dtype=wp.float64), kind: wp.array(dtype=wp.int8), i: int) -> wp.float64:
+    """Particle i's entry of a per-particle float64 array that is either (N,) or a table by
+    kind (fewer entries than N: warpgel/engine/state.by_kind, when the values depend on the
+    kind alone): kn, ks, inv_mass, inv_inertia."""
+    if a.shape[0] == kind.shape[0]:
+        return a[i]
+    return a[int(kind[i])]
+
+
+@wp.func
+def kn_of(P: Particles, i: int) -> wp.float64:
+    """Normal stiffness of particle i [N/m] (at_kind)."""
+    return at_kind(P.kn, P.kind, i)
+
+
+@wp.func
+def ks_of(P: Particles, i: int) -> wp.float64:
+    """Shear stiffness of particle i [N/m] (at_kind)."""
+    return at_kind(P.ks, P.kind, i)
+
+
+@wp.func
+def inv_mass_of(P: Particles, i: int) -> wp.float64:
+    """Inverse mass of particle i [1/kg] (at_kind)."""
+    return at_kind(P.inv_mass, P.kind, i)
+
+
+@wp.func
+def inv_inertia_of(P: Particles, i: int) -> wp.float64:
+    """Inverse moment of inertia of particle i [1/(kg m^2)] (at_kind)."""
+    return at_kind(P.inv_inertia, P.kind, i)
+
+
+@wp.func
+def label_of(P: Particles, i: int) -> int:
+    """The id (label) of the particle stored at i: i itself until a first spatial re-sort
+    (P.label is then one zero: 8 B per particle saved with rank_of)."""
+    if P.label.shape[0] == P.x.shape[0]:
+        return P.label[i]
+    return i
+
+
+@wp.func
+def rank_of(P: Particles, l: int) -> int:
+    """Where the particle of id l is stored (l itself until a first re-sort: label_of)."""
+    if P.rank.shape[0] == P.x.shape[0]:
+        return P.rank[l]
+    return l

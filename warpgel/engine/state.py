@@ -4,7 +4,9 @@ Storage order and labels: the arrays hold the particles in a storage order that 
 re-sort (warpgel/engine/resort.py) may change during a run; the particle ids of the public
 API are labels: label[k] is the id of the particle stored at k, rank[id] where it is stored.
 `public(a)` turns a storage-order host array into id order, `stored(a)` the reverse (both
-the identity until the first re-sort). StateAccess returns and takes id order.
+the identity until the first re-sort; until then the device label and rank are one zero
+each, read as the identity by kernels.tables.label_of / rank_of). StateAccess returns and
+takes id order.
 """
 
 from __future__ import annotations
@@ -27,15 +29,29 @@ def checked(value, shape, name) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
+def by_kind(values: np.ndarray, kind: np.ndarray) -> np.ndarray:
+    """Per-particle `values` (N,) as a table indexed by kind when they depend on the kind
+    alone (bit for bit) and there are fewer kinds than particles, else `values` itself; the
+    kernels read either form (kernels.tables.kn_of): 16 B per particle saved for kn and ks."""
+    v = np.ascontiguousarray(values, dtype=np.float64)
+    k = np.asarray(kind, dtype=np.int64)
+    if k.size == 0 or k.min() < 0 or k.max() + 1 >= len(v):
+        return v
+    table = np.zeros(int(k.max()) + 1)
+    table[k] = v
+    return table if np.array_equal(table[k].view(np.int64), v.view(np.int64)) else v
+
+
 class ParticleState:
     """Positions x [m], velocities v [m/s], spins w [rad/s], forces f [N] and torques t [N m]
     of the last step, external forces f_ext [N] (one zero until set: 24 B per particle saved
-    where no protocol applies any), radius [m], particle stiffnesses kn, ks
-    [N/m], kind, motion (1 = prescribed velocity), inverse mass [1/kg] and inertia
-    [1/(kg m^2)], label / rank (module docstring). Masses follow from the density rho
-    [kg/m^3] times density_scaling (inertia 2/5 m r^2) unless set explicitly. N never
-    changes, so no array is ever replaced. Host-side arrays (rho, kind_host) are in storage
-    order.
+    where no protocol applies any), radius [m], particle stiffnesses kn, ks [N/m] ((N,), or
+    a table by kind: by_kind; host copies through `stiffness`), kind, motion (1 = prescribed
+    velocity), inverse mass [1/kg] and inertia [1/(kg m^2)], label / rank (module
+    docstring). Masses follow from the density rho [kg/m^3] times density_scaling (inertia
+    2/5 m r^2) unless set explicitly. N never changes; arrays are replaced only when f_ext
+    is first set and when a checkpoint loads kn, ks. Host-side arrays (rho, kind_host) are
+    in storage order.
     """
 
     ARRAYS = (
@@ -71,14 +87,14 @@ class ParticleState:
         self.t = wp.zeros(n, dtype=wp.vec3d, device=d)
         self.f_ext = wp.zeros(1, dtype=wp.vec3d, device=d)  # (N,) once set: external_forces()
         self.radius = wp.array(structure.radii, dtype=wp.float64, device=d)
-        self.kn = wp.array(kn, dtype=wp.float64, device=d)
-        self.ks = wp.array(ks, dtype=wp.float64, device=d)
+        self.kn = wp.array(by_kind(kn, structure.kind), dtype=wp.float64, device=d)  # (N,) or by kind
+        self.ks = wp.array(by_kind(ks, structure.kind), dtype=wp.float64, device=d)
         self.kind = wp.array(structure.kind, dtype=wp.int8, device=d)
         self.motion = wp.zeros(n, dtype=wp.int8, device=d)
-        self.inv_mass = wp.zeros(n, dtype=wp.float64, device=d)
-        self.inv_inertia = wp.zeros(n, dtype=wp.float64, device=d)
-        self.label = wp.array(np.arange(n, dtype=np.int32), dtype=wp.int32, device=d)
-        self.rank = wp.array(np.arange(n, dtype=np.int32), dtype=wp.int32, device=d)
+        self.on_change = lambda: None  # an array was replaced (set_per_particle)
+        self.inv_mass = self.inv_inertia = None  # (N,) or by kind: masses_from_density
+        self.label = wp.zeros(1, dtype=wp.int32, device=d)  # (N,) after a first re-sort: set_labels
+        self.rank = wp.zeros(1, dtype=wp.int32, device=d)
         self.perm: np.ndarray | None = None  # id stored at each index (None: identity)
         self.rank_host: np.ndarray | None = None  # storage index of each id (None: identity)
         self.masses_from_density()
@@ -99,6 +115,24 @@ class ParticleState:
         self.f_ext = wp.array(f, dtype=wp.vec3d, device=self.device)
         return True
 
+    def per_particle(self, name: str) -> np.ndarray:
+        """kn, ks, inv_mass or inv_inertia on the host, (N,) in storage order (expanded from
+        the table by kind where the device holds one: by_kind)."""
+        a = getattr(self, name).numpy().astype(np.float64)
+        return a if a.shape[0] == self.n else a[self.kind_host]
+
+    def set_per_particle(self, name: str, values: np.ndarray) -> None:
+        """kn, ks, inv_mass or inv_inertia <- values (N,), storage order: stored by kind where
+        they allow it (by_kind); in place if the form is unchanged, else the array is replaced
+        and `on_change()` called (kernel structs and graphs must be rebuilt)."""
+        v = by_kind(values, self.kind_host)
+        a = getattr(self, name, None)
+        if a is not None and a.shape[0] == len(v):
+            a.assign(v)
+            return
+        setattr(self, name, wp.array(v, dtype=wp.float64, device=self.device))
+        self.on_change()
+
     def spare_positions(self) -> wp.array:
         """The second position buffer of the fused steps (allocated on first use)."""
         if getattr(self, "x_spare", None) is None:
@@ -108,6 +142,19 @@ class ParticleState:
     def swap_positions(self) -> None:
         """x <-> the spare buffer (after a fused step wrote the new positions there)."""
         self.x, self.x_spare = self.x_spare, self.x
+
+    def set_labels(self, label: np.ndarray | None) -> None:
+        """Device label / rank maps for the ids stored at each index (`label`, None: the
+        identity, stored as one zero each that kernels.tables.label_of reads as i)."""
+        d = self.device
+        if label is None:
+            self.label = wp.zeros(1, dtype=wp.int32, device=d)
+            self.rank = wp.zeros(1, dtype=wp.int32, device=d)
+            return
+        rank = np.empty_like(label)
+        rank[label] = np.arange(self.n)
+        self.label = wp.array(label.astype(np.int32), dtype=wp.int32, device=d)
+        self.rank = wp.array(rank.astype(np.int32), dtype=wp.int32, device=d)
 
     def public(self, a: np.ndarray) -> np.ndarray:
         """A storage-order host array (first axis N) in id order."""
@@ -131,8 +178,8 @@ class ParticleState:
         """m = rho 4/3 pi r^3 density_scaling, inertia 2/5 m r^2 from the current radii."""
         r = self.radius.numpy().astype(np.float64)
         m = self.rho * (4.0 / 3.0) * np.pi * r**3 * self.density_scaling
-        self.inv_mass.assign(1.0 / m)
-        self.inv_inertia.assign(1.0 / (0.4 * m * r * r))
+        self.set_per_particle("inv_mass", 1.0 / m)
+        self.set_per_particle("inv_inertia", 1.0 / (0.4 * m * r * r))
 
     def set_masses(self, masses) -> None:
         """Masses [kg] (inertia 2/5 m r^2 from the current radii)."""
@@ -140,12 +187,12 @@ class ParticleState:
         if np.any(m <= 0):
             raise InputError("masses must be positive")
         r = self.radius.numpy().astype(np.float64)
-        self.inv_mass.assign(1.0 / m)
-        self.inv_inertia.assign(1.0 / (0.4 * m * r * r))
+        self.set_per_particle("inv_mass", 1.0 / m)
+        self.set_per_particle("inv_inertia", 1.0 / (0.4 * m * r * r))
 
     def masses(self) -> np.ndarray:
         """Masses [kg] (inf where the inverse mass is 0)."""
-        im = self.inv_mass.numpy()
+        im = self.per_particle("inv_mass")
         with np.errstate(divide="ignore"):
             return np.where(im > 0, 1.0 / im, np.inf)
 
@@ -166,11 +213,11 @@ class ParticleState:
 
     def critical_dt(self) -> float:
         """min over free particles of sqrt(m / max(kn, 2.5 ks)) [s] (inf if none is free)."""
-        im = self.inv_mass.numpy()
+        im = self.per_particle("inv_mass")
         free = (self.motion.numpy() == 0) & (im > 0)
         if not np.any(free):
             return float("inf")
-        k = np.maximum(self.kn.numpy(), 2.5 * self.ks.numpy())[free]
+        k = np.maximum(self.per_particle("kn"), 2.5 * self.per_particle("ks"))[free]
         return float(np.sqrt(1.0 / (im[free] * k)).min())
 
 
