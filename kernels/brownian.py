@@ -29,6 +29,8 @@ from .integrate import commit_position, external_force
 from .space import min_image
 from .tables import Candidates, ContactRows, Particles, label_of
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 
 @wp.struct
 class DLVOParams:

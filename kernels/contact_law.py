@@ -13,6 +13,8 @@ import warp as wp
 from .space import min_image
 from .tables import Particles, kn_of, ks_of
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 
 @wp.struct
 class Material:

@@ -27,6 +27,8 @@ from .space import min_image
 from .status import BROKEN_SHEAR, BROKEN_TENSILE, MAX_SLOTS, SLOT_OVERFLOW, raise_max
 from .tables import Candidates, ContactRows, Particles, kn_of
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 __all__ = ["Load", "Material", "PairForce", "canonical_pair_force", "contact_load", "pair_force", "series"]
 
 # pair state bits (ContactRows.state)

@@ -15,6 +15,8 @@ from .integrate import commit_into, damped_step
 from .relax import quickmin_step
 from .tables import Candidates, ContactRows, Particles
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 
 @wp.kernel
 def gather_damped(

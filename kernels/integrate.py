@@ -15,6 +15,8 @@ from .space import min_image, wrap
 from .status import LEFT_BOX, NON_FINITE
 from .tables import Candidates, Particles, inv_inertia_of, inv_mass_of
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 
 @wp.func
 def damp(F: wp.vec3d, vel: wp.vec3d, alpha: wp.float64) -> wp.vec3d:

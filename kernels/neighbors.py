@@ -11,6 +11,8 @@ from .space import min_image
 from .status import CANDIDATE_OVERFLOW, CELL_OCCUPANCY, MAX_CANDIDATES, REBUILDS, raise_max
 from .tables import Candidates, ContactRows, Particles, label_of
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 
 @wp.kernel
 def reset_reference(

@@ -7,6 +7,8 @@ from .contacts import BONDED, has, kind_selected, partner, series
 from .space import min_image
 from .tables import Candidates, ContactRows, Particles, inv_inertia_of, inv_mass_of, kn_of, ks_of
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 
 @wp.kernel
 def kinetic(P: Particles, ke_t: wp.array(dtype=wp.float64), ke_r: wp.array(dtype=wp.float64)):

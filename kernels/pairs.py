@@ -10,6 +10,8 @@ import warp as wp
 
 from .space import min_image, to_grid
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 
 @wp.func
 def pair_cutoff(ri: wp.float64, rj: wp.float64, fixed: wp.float64, scale: wp.float64) -> wp.float64:

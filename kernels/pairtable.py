@@ -26,6 +26,8 @@ from .scan import BLOCK
 from .status import MAX_PAIRS, PAIR_OVERFLOW, raise_max
 from .tables import Candidates, ContactRows
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 NEED = wp.constant(0)  # slot of totals: new pairs to enter
 FREE = wp.constant(1)  # slot of totals: free entries
 

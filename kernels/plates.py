@@ -16,6 +16,8 @@ from .contacts import BONDED, has, series
 from .space import min_image
 from .tables import ContactRows, Particles, kn_of
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 
 @wp.kernel
 def set_velocity(ids: wp.array(dtype=wp.int32), vel: wp.vec3d, v: wp.array(dtype=wp.vec3d)):

@@ -13,6 +13,8 @@ import warp as wp
 
 from .space import min_image, to_grid
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 
 @wp.kernel
 def nearest_surface_grid(

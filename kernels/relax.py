@@ -18,6 +18,8 @@ from .integrate import commit_position, external_force
 from .space import min_image
 from .tables import Candidates, ContactRows, Particles, inv_inertia_of, inv_mass_of, kn_of, ks_of, rank_of
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 # columns of the reduced (NCOL,) vector
 NET_FORCE_TOUCHING = wp.constant(0)  # sum |F_net| over free selected particles touching something [N]
 N_TOUCHING = wp.constant(1)  # number of such particles

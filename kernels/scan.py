@@ -8,6 +8,8 @@ to place new pair-table entries without sorting.
 
 import warp as wp
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 BLOCK_SIZE = 2048
 BLOCK = wp.constant(BLOCK_SIZE)
 

@@ -2,6 +2,8 @@
 
 import warp as wp
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 
 @wp.func
 def min_image(d: wp.vec3d, L: wp.vec3d, periodic: wp.vec3i) -> wp.vec3d:

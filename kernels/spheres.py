@@ -22,6 +22,8 @@ import warp as wp
 from .space import min_image
 from .tables import Particles
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 PI = wp.constant(wp.float64(3.141592653589793))
 
 

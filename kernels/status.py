@@ -11,6 +11,8 @@ missing slots are zero-padded).
 
 import warp as wp
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 CANDIDATE_OVERFLOW = wp.constant(1)  # largest candidate count of a row that overflowed (0: none)
 SLOT_OVERFLOW = wp.constant(2)  # i + 1 of a particle whose slot row was full (0: none)
 NON_FINITE = wp.constant(3)  # i + 1 of a particle with a non-finite state (0: none)

@@ -10,6 +10,8 @@ from .contacts import BONDED, has, series
 from .space import min_image
 from .tables import ContactRows, Particles, kn_of
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 
 @wp.kernel
 def particle_stress(

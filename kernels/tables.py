@@ -6,6 +6,8 @@ NeighborList); the engine rebuilds a struct whenever it replaces an array (table
 
 import warp as wp
 
+wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
+
 
 @wp.struct
 class Particles:

@@ -343,7 +343,7 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
             k = min(chunk, steps - done)
             if cuda_graph and k == chunk and self._graphs.warm:
                 x_before = self.state.x
-                if not self._graphs.replay(k, self._body, self.device):
+                if not self._graphs.replay(k, self._body, self.device, start=x_before.ptr):
                     if self.state.x is not x_before:  # a capture that failed half-way
                         self.state.swap_positions()
                     self.use_graph = cuda_graph = False

@@ -1,0 +1,72 @@
+"""CUDA-graph cache: a graph is replayed only from the position buffer it was captured from.
+
+A fused step writes the new positions into the second buffer, so a chunk of odd length
+(the uncaptured rest of a run) leaves the positions in the other buffer. A graph captured
+from the first buffer, replayed then, would read the positions as they were before that
+chunk: found on an H100 (2026-12-15), where the shear of a lattice with 625 steps per sample
+(9 x 64 + 49) gave G'p 0.27 % off the CPU and a VEM run differed with and without graphs.
+"""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from warpgel.engine.graphs import GraphCache
+
+
+class FakeCapture:
+    """Stands in for wp.ScopedCapture on the CPU: runs nothing, records one capture."""
+
+    captures = []
+
+    def __init__(self, device=None):
+        self.graph = object()
+
+    def __enter__(self):
+        FakeCapture.captures.append(self.graph)
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+def test_graphs_are_keyed_on_the_start_buffer(monkeypatch):
+    launched = []
+    monkeypatch.setattr(wp, "ScopedCapture", FakeCapture)
+    monkeypatch.setattr(wp, "capture_launch", launched.append)
+    FakeCapture.captures = []
+    cache, calls = GraphCache(), []
+    body = lambda: calls.append(1)  # noqa: E731
+    assert cache.replay(64, body, "cuda:0", start="A")
+    assert cache.replay(64, body, "cuda:0", start="B")  # the other buffer: a second capture
+    assert cache.replay(64, body, "cuda:0", start="A")  # replays the first graph
+    assert cache.replay(32, body, "cuda:0", start="A")  # another length: a third capture
+    assert len(FakeCapture.captures) == 3 and len(calls) == 3 * 64 - 32
+    assert launched == [FakeCapture.captures[i] for i in (0, 1, 0, 2)]
+    cache.clear()
+    assert cache.replay(64, body, "cuda:0", start="A") and len(FakeCapture.captures) == 4
+
+
+@pytest.mark.cuda
+def test_fused_graph_replay_after_an_odd_rest_equals_launches():
+    """Runs of 625 steps (9 chunks of 64 and an odd rest of 49), fused, with and without
+    graphs: bit-identical on the same device."""
+    import warpgel as wg
+    from warpgel.engine import ContactModel, Simulation
+
+    from .helpers import R
+
+    rng = np.random.default_rng(3)
+    n, phi = 1000, 0.45
+    L = R * (4 * np.pi * n / (3 * phi)) ** (1 / 3)
+    s = wg.Structure(rng.uniform(0, L, (n, 3)), R, wg.Box.cube(L))
+    model = ContactModel(kn=100.0, ks=10.0, friction=0.3, damping=0.7)
+    sims = []
+    for graph in (True, False):
+        sim = Simulation(s, model, device="cuda")
+        sim.fuse, sim.use_graph = True, graph
+        for _ in range(4):
+            sim.run(625)
+        sims.append(sim)
+    for name in ("positions", "velocities", "spins"):
+        np.testing.assert_array_equal(getattr(sims[0], name), getattr(sims[1], name), err_msg=name)
