@@ -31,23 +31,10 @@ import numpy as np
 import warp as wp
 
 from ..ordering import morton_order
+from .state import ParticleState
 
 PER_PARTICLE = {  # component -> device arrays whose first axis is the particle
-    "state": (
-        "x",
-        "v",
-        "w",
-        "f",
-        "t",
-        "f_ext",
-        "radius",
-        "kn",
-        "ks",
-        "kind",
-        "motion",
-        "inv_mass",
-        "inv_inertia",
-    ),
+    "state": tuple(n for n in ParticleState.ARRAYS if n not in ("label", "rank")),  # labels: below
     "neighbors": ("rows", "count", "x_ref"),
     "table": ("slot", "fill", "touched"),
 }

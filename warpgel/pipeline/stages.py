@@ -92,19 +92,25 @@ def validate_params(name: str, params: dict, where: str, device: str, seed: int)
 
 
 # ---------------------------------------------------------------------- protocol stages
-def _protocol_stage(cls, ctx: Context, params: dict, output: Path) -> StageOutput:
-    p = {"device": ctx.device, "seed": ctx.seed, **resolve_names(cls.Params, params)}
+def _run_or_resume(cls, ctx: Context, p: dict, output: Path, **run_kw):
+    """Run protocol `cls` with parameters p into `output`, or, when the stage was killed
+    mid-run, continue from its checkpoint (if that checkpoint is of the same stage)."""
     ck = Path(p.setdefault("checkpoint", str(output.with_name(output.stem + ".ckpt.h5"))))
     proto = cls(**p)
-    # a stage killed mid-run continues from its checkpoint (if it was the same stage)
     if ck.exists() and cls.checkpoint_params(ck) == proto.stored_params():
         res = cls.resume(ck, progress=ctx.progress, recorders=ctx.recorders)
     else:
         for r in ctx.recorders:
             proto.subscribe(r)
-        res = proto.run(progress=ctx.progress)
+        res = proto.run(progress=ctx.progress, **run_kw)
     res.write(output)
     ck.unlink(missing_ok=True)
+    return res
+
+
+def _protocol_stage(cls, ctx: Context, params: dict, output: Path) -> StageOutput:
+    p = {"device": ctx.device, "seed": ctx.seed, **resolve_names(cls.Params, params)}
+    res = _run_or_resume(cls, ctx, p, output)
     return StageOutput(output, res.structure, _summary(res.results))
 
 
@@ -150,16 +156,7 @@ def _mechanics_stage(cls, ctx: Context, params: dict, output: Path) -> StageOutp
     if p.get("input") is None:
         s = ctx.require_structure(cls.name)
         p["input"] = None if ctx.structure_path is None else str(ctx.structure_path)
-    ck = Path(p.setdefault("checkpoint", str(output.with_name(output.stem + ".ckpt.h5"))))
-    proto = cls(**p)
-    if ck.exists() and cls.checkpoint_params(ck) == proto.stored_params():
-        res = cls.resume(ck, progress=ctx.progress, recorders=ctx.recorders)
-    else:
-        for r in ctx.recorders:
-            proto.subscribe(r)
-        res = proto.run(progress=ctx.progress, structure=s)
-    res.write(output)
-    ck.unlink(missing_ok=True)
+    res = _run_or_resume(cls, ctx, p, output, structure=s)
     keys = (
         "G_prime_plateau",
         "G_prime_plateau_plate",
