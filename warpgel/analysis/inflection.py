@@ -126,14 +126,10 @@ def smoothed_slope(q, z, window: int | None = None):
     return grid, zs, dz
 
 
-def find_inflection(q, z, *, window: int | None = None, frac: float = 0.25) -> InflectionResult:
-    """Inflection point of a step-shaped z(q) (see the module docstring for the method)."""
-    from scipy.optimize import curve_fit
-
-    if not (0 < frac < 1):
-        raise InputError(f"frac must be in (0, 1), got {frac}")
-    q, z = _clean(q, z)
-    grid, zs, dz = smoothed_slope(q, z, window)
+def _slope_peak(grid, dz, frac: float):
+    """Index k of the largest smoothed slope, the window [lo, hi] around it where the slope
+    stays above frac x the peak, and the peak position refined by a parabola through the
+    top three points (the smoothed-derivative estimate of q_i)."""
     k = int(np.argmax(dz))
     peak = dz[k]
     if not peak > 0:
@@ -144,20 +140,27 @@ def find_inflection(q, z, *, window: int | None = None, frac: float = 0.25) -> I
     hi = k
     while hi < grid.size - 1 and dz[hi + 1] >= frac * peak:
         hi += 1
-    span = grid[hi] - grid[lo]
-    qa, qb = grid[lo] - 0.5 * span, grid[hi] + 0.5 * span
-    sel = (q >= qa) & (q <= qb)
-
-    # smoothed-derivative estimate (parabola through the top three points)
+    shift = 0.0
     if 0 < k < grid.size - 1:
         y0, y1, y2 = dz[k - 1], dz[k], dz[k + 1]
         den = y0 - 2 * y1 + y2
-        shift = 0.5 * (y0 - y2) / den if den < 0 else 0.0
-        shift = float(np.clip(shift, -1, 1))
-    else:
-        shift = 0.0
-    h = grid[1] - grid[0]
-    q_sd = grid[k] + shift * h
+        shift = float(np.clip(0.5 * (y0 - y2) / den, -1, 1)) if den < 0 else 0.0
+    return k, lo, hi, grid[k] + shift * (grid[1] - grid[0])
+
+
+def find_inflection(q, z, *, window: int | None = None, frac: float = 0.25) -> InflectionResult:
+    """Inflection point of a step-shaped z(q) (see the module docstring for the method)."""
+    from scipy.optimize import curve_fit
+
+    if not (0 < frac < 1):
+        raise InputError(f"frac must be in (0, 1), got {frac}")
+    q, z = _clean(q, z)
+    grid, zs, dz = smoothed_slope(q, z, window)
+    k, lo, hi, q_sd = _slope_peak(grid, dz, frac)
+    peak, h = dz[k], grid[1] - grid[0]
+    span = grid[hi] - grid[lo]
+    qa, qb = grid[lo] - 0.5 * span, grid[hi] + 0.5 * span
+    sel = (q >= qa) & (q <= qb)
     fallback = InflectionResult(
         q_i=float(q_sd),
         z_i=float(np.interp(q_sd, grid, zs)),

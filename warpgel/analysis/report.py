@@ -174,14 +174,13 @@ def analyze(
     keep: bool = False,
 ):
     """Run the suite; returns the report dict (and the method objects when keep=True)."""
-    from ..device import describe, resolve
+    from ..device import resolve
     from .neighbors import contacts, mean_diameter
 
     opts = options or Options()
     names = parse_methods(methods)
     if not isinstance(structure, Structure):
         raise InputError("analyze expects a warpgel.Structure")
-    n_total = structure.n
     s = structure
     if structure_only and np.any(structure.kind != STRUCTURE):
         s = structure.select(structure.kind == STRUCTURE)
@@ -219,14 +218,22 @@ def analyze(
         objects[name] = m
     if bar is not None:
         bar.close()
-    out["meta"] = jsonable(
+    out["meta"] = _meta(structure, s, label, d0, opts, names, dev, timings)
+    return (out, objects) if keep else out
+
+
+def _meta(structure: Structure, s: Structure, label, d0: float, opts, names, dev, timings) -> dict:
+    """The report's provenance: version, source, sizes, options, device, timings, units."""
+    from ..device import describe
+
+    return jsonable(
         {
             "warpgel_version": __version__,
             "source": structure.attrs.get("source", label),
             "label": label,
             "stack": structure.attrs.get("stack"),
             "n_particles": s.n,
-            "n_total": n_total,
+            "n_total": structure.n,
             "box": s.box.L,
             "periodic": list(s.box.periodic),
             "volume_fraction": s.volume_fraction,
@@ -244,7 +251,6 @@ def analyze(
             },
         }
     )
-    return (out, objects) if keep else out
 
 
 def write_report(path, report: dict) -> Path:
