@@ -191,13 +191,15 @@ def test_ctrl_c_keeps_finished_runs_and_resume_does_not_recompute_them(tmp_path,
         _wait_for(lambda: (out / first / "run.json").exists(), 90, "the first run")
         _wait_for(lambda: log.exists() and len(log.read_text().splitlines()) >= 2, 30, "a held run")
         os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the whole foreground process group
-        _, err = proc.communicate(timeout=60)
+        # a worker inside a Warp kernel compile (cold cache, as on a clean CI clone) handles
+        # the signal only when the compile returns: allow for that (seen once: > 60 s)
+        _, err = proc.communicate(timeout=240)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130, err.decode()[-2000:]
     assert "warpgel: interrupted" in err.decode()
-    _wait_for(lambda: not _group_alive(proc.pid), 30, "the worker processes to end")
+    _wait_for(lambda: not _group_alive(proc.pid), 90, "the worker processes to end")
     m = read_manifest(out)
     assert m["runs"][0]["status"] == "done" and all(r["status"] == "pending" for r in m["runs"][1:])
     done_file = out / first / "00_sweep_probe.h5"
