@@ -4,6 +4,8 @@
 #   bash tools/gpu_session.sh shear compare frame table  N = 8000 shear timing (issue 14), old vs new
 #                                                  engine (issues 12, 16), the ch8 table on the
 #                                                  carried N = 8000 structures (.devdata/ch8)
+#   fma drift big ch8gen ch8table: fuse_fp cost (.devfma = this tree with FMA contraction on),
+#   CPU-GPU drift, the 2e7 row, ch8 structures (JOBS=...) into /root/ch8, the ch8 table on them
 # Every step writes its result under $OUT as it finishes.
 set -u
 OUT=${OUT:-out}; mkdir -p "$OUT"
@@ -24,6 +26,19 @@ for step in "$@"; do
     frame)   timeout ${T_FRAME:-90} python3 benchmarks/rerun_frame.py --device cuda --fetch-only --sizes 1000000 2>&1 | quiet > "$OUT/frame_fetch.log" ;;
     table)   timeout ${T_TABLE:-240} python3 studies/ch8_table.py --out "$OUT/ch8_shear" --structures .devdata/ch8 \
                --n 8000 --device cuda --jobs ${P:-6} --cycles 10 --steps-per-cycle 40000 2>&1 | quiet | tail -40 > "$OUT/ch8_table.log" ;;
+    fma)     timeout ${T_FMA:-200} python3 benchmarks/engine_compare.py --device cuda --baseline .devfma \
+               --sizes ${SIZES:-8000 1000000} --repeat 1 --no-profile --json "$OUT/compare_fma.json" 2>&1 | quiet > "$OUT/compare_fma.log" ;;
+    drift)   timeout ${T_DRIFT:-150} python3 benchmarks/cpu_gpu_drift.py --n 2000 --steps ${DRIFT_STEPS:-20000} \
+               --json "$OUT/drift.json" 2>&1 | quiet > "$OUT/drift.log" ;;
+    big)     timeout ${T_BIG:-280} python3 benchmarks/engine_compare.py --device cuda --sizes 20000000 --steps 200 \
+               --no-profile --timeout 270 --json "$OUT/compare_2e7.json" 2>&1 | quiet > "$OUT/compare_2e7.log" ;;
+    ch8gen)  mkdir -p /root/ch8 && printf "%s\n" ${JOBS:?} | timeout ${T_GEN:-300} xargs -P ${P:-11} -I{} sh -c \
+               'python3 studies/ch8_structures.py --device cuda --out /root/ch8 --checkpoint-dir /root/ch8ck --wall-limit '"${WL:-240}"' {} >> "/root/ch8/$(echo {} | tr : _).log" 2>&1'
+             grep -h "paused\|->" /root/ch8/*.log > "$OUT/ch8gen.log"
+             tar -cf "$OUT/ch8.tar" --exclude='*.tmp' -C /root ch8 ;;
+    ch8table) timeout ${T_TABLE:-300} python3 studies/ch8_table.py --out /root/ch8_shear --structures ${CH8:-/root/ch8} \
+               --n 8000 --device cuda --jobs ${P:-6} --cycles 10 --steps-per-cycle 40000 ${TABLE_ARGS:-} 2>&1 | quiet | tail -40 > "$OUT/ch8_table.log"
+             tar -cf "$OUT/ch8_shear.tar" -C /root ch8_shear ;;
   esac
   echo "$step $(( $(date +%s) - t0 )) s" >> "$OUT/steps.log"
 done
