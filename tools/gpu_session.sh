@@ -32,10 +32,12 @@ for step in "$@"; do
                --json "$OUT/drift.json" 2>&1 | quiet > "$OUT/drift.log" ;;
     big)     timeout ${T_BIG:-280} python3 benchmarks/engine_compare.py --device cuda --sizes 20000000 --steps 200 \
                --no-profile --timeout 270 --json "$OUT/compare_2e7.json" 2>&1 | quiet > "$OUT/compare_2e7.log" ;;
-    ch8gen)  mkdir -p /root/ch8 && printf "%s\n" ${JOBS:?} | timeout ${T_GEN:-300} xargs -P ${P:-11} -I{} sh -c \
+    ch8gen)  mkdir -p /root/ch8 /root/ch8ck   # a carried .devdata/ch8{,ck} (an earlier session's tar) goes on
+             for d in ch8 ch8ck; do [ -d .devdata/$d ] && cp -rn .devdata/$d/. /root/$d/; done
+             printf "%s\n" ${JOBS:?} | timeout ${T_GEN:-300} xargs -P ${P:-11} -I{} sh -c \
                'python3 studies/ch8_structures.py --device cuda --out /root/ch8 --checkpoint-dir /root/ch8ck --wall-limit '"${WL:-240}"' {} >> "/root/ch8/$(echo {} | tr : _).log" 2>&1'
              grep -h "paused\|->" /root/ch8/*.log > "$OUT/ch8gen.log"
-             tar -cf "$OUT/ch8.tar" --exclude='*.tmp' -C /root ch8 ;;
+             tar -cf "$OUT/ch8.tar" --exclude='*.tmp' -C /root ch8 ch8ck ;;
     ch8table) timeout ${T_TABLE:-300} python3 studies/ch8_table.py --out /root/ch8_shear --structures ${CH8:-/root/ch8} \
                --n 8000 --device cuda --jobs ${P:-6} --cycles 10 --steps-per-cycle 40000 ${TABLE_ARGS:-} 2>&1 | quiet | tail -40 > "$OUT/ch8_table.log"
              tar -cf "$OUT/ch8_shear.tar" -C /root ch8_shear ;;
