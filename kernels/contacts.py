@@ -14,6 +14,10 @@ they were opened. One step:
    particle sums the same terms in the same order as the mirror-row kernel of the previous
    engine, which evaluated every pair twice, so results are bit for bit the same.
 
+On the CPU the two steps run as one ordered loop in one thread (kernels/serial.py: a pair's
+evaluation also gives its lower particle's share); `update_open`, `open_candidate` and
+`add_new` are the pieces both forms share.
+
 `claim_slot` is the one function that opens a contact or a bond in a slot row (the pair's
 existing slot, else the first free one, else the SLOT_OVERFLOW flag). Kernels that open
 contacts from both particles' threads (install_bonds, the DLVO bonding) write the same pair
@@ -112,6 +116,55 @@ def count_break(status: wp.array(dtype=wp.int32), broke: wp.int32):
         wp.atomic_add(status, BROKEN_SHEAR, 1)
 
 
+@wp.func
+def update_open(
+    P: Particles,
+    C: ContactRows,
+    L: wp.vec3d,
+    periodic: wp.vec3i,
+    mat: Material,
+    status: wp.array(dtype=wp.int32),
+    p: int,
+    st: int,
+) -> PairForce:
+    """Step 1 for the open contact p (state bits st): its history and state updated, the
+    evaluation returned (active 0: the contact closed)."""
+    cand = st & CAND
+    bonded_old = int(0)
+    if (st & BONDED) != 0:
+        bonded_old = 1
+    f = canonical_pair_force(P, C.pa[p], C.pb[p], C.fs[p], wp.int32(bonded_old), L, periodic, mat)
+    count_break(status, f.broke)
+    if f.active == 0:
+        C.fs[p] = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(0.0))
+        C.state[p] = wp.int8(cand)
+    else:
+        C.fs[p] = f.fs
+        bits = cand | OPEN
+        if f.bonded != 0:
+            bits = bits | BONDED
+        C.state[p] = wp.int8(bits)
+    return f
+
+
+@wp.func
+def open_candidate(
+    P: Particles, C: ContactRows, L: wp.vec3d, periodic: wp.vec3i, mat: Material, p: int, st: int
+):
+    """Step 1 for the closed candidate pair p (state bits st): opened (NEW) if it touches."""
+    a = C.pa[p]
+    b = C.pb[p]
+    d = min_image(P.x[b] - P.x[a], L, periodic)
+    if wp.length(d) < P.radius[a] + P.radius[b]:
+        zero = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(0.0))
+        f = canonical_pair_force(P, a, b, zero, 0, L, periodic, mat)
+        if f.active != 0:
+            C.fs[p] = f.fs
+            C.state[p] = wp.int8((st & CAND) | OPEN | NEW)
+            C.touched[a] = wp.int8(1)
+            C.touched[b] = wp.int8(1)
+
+
 @wp.kernel
 def pair_forces(
     P: Particles,
@@ -124,37 +177,44 @@ def pair_forces(
     """Step 1 (module docstring), one thread per pair-table entry: update the history of every
     open contact, open the touching candidate pairs."""
     p = wp.tid()
-    a = C.pa[p]
-    if a < 0:
+    if C.pa[p] < 0:
         return
     st = int(C.state[p])
-    b = C.pb[p]
-    zero = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(0.0))
-    cand = st & CAND
     if (st & OPEN) != 0:
-        bonded_old = int(0)
-        if (st & BONDED) != 0:
-            bonded_old = 1
-        f = canonical_pair_force(P, a, b, C.fs[p], wp.int32(bonded_old), L, periodic, mat)
-        count_break(status, f.broke)
-        if f.active == 0:
-            C.fs[p] = zero
-            C.state[p] = wp.int8(cand)
-        else:
-            C.fs[p] = f.fs
-            bits = cand | OPEN
-            if f.bonded != 0:
-                bits = bits | BONDED
-            C.state[p] = wp.int8(bits)
-    elif cand != 0:
-        d = min_image(P.x[b] - P.x[a], L, periodic)
-        if wp.length(d) < P.radius[a] + P.radius[b]:
-            f = canonical_pair_force(P, a, b, zero, 0, L, periodic, mat)
-            if f.active != 0:
-                C.fs[p] = f.fs
-                C.state[p] = wp.int8(cand | OPEN | NEW)
-                C.touched[a] = wp.int8(1)
-                C.touched[b] = wp.int8(1)
+        update_open(P, C, L, periodic, mat, status, p, st)
+    elif (st & CAND) != 0:
+        open_candidate(P, C, L, periodic, mat, p, st)
+
+
+@wp.func
+def add_new(
+    P: Particles,
+    N: Candidates,
+    C: ContactRows,
+    L: wp.vec3d,
+    periodic: wp.vec3i,
+    status: wp.array(dtype=wp.int32),
+    i: int,
+    xi: wp.vec3d,
+    ri: wp.float64,
+    kni: wp.float64,
+    q: Load,
+) -> Load:
+    """Step 2, second part, for particle i (position xi, radius ri, stiffness kni): the
+    contacts opened in this step's pair pass claim their slots in partner-id order (its
+    candidate row); returns q plus their forces and torques."""
+    out = q
+    if C.touched[i] != wp.int8(0):
+        C.touched[i] = wp.int8(0)
+        for k in range(N.count[i]):
+            p = N.rows[i, k]
+            if p >= 0:
+                if has(C.state[p], NEW):
+                    if claim_slot(C, i, p, status) >= 0:
+                        c = contact_load(P, i, xi, ri, kni, partner(C, p, i), C.fs[p], L, periodic)
+                        out.f = out.f + c.f
+                        out.t = out.t + c.t
+    return out
 
 
 @wp.func
@@ -188,20 +248,10 @@ def gather_particle(
                 C.slot[i, s] = -1
     C.fill[i] = fill
     # 2) contacts opened in this step's pair pass, in partner-id order
-    if C.touched[i] != wp.int8(0):
-        C.touched[i] = wp.int8(0)
-        for k in range(N.count[i]):
-            p = N.rows[i, k]
-            if p >= 0:
-                if has(C.state[p], NEW):
-                    if claim_slot(C, i, p, status) >= 0:
-                        q = contact_load(P, i, xi, ri, kni, partner(C, p, i), C.fs[p], L, periodic)
-                        fi = fi + q.f
-                        ti = ti + q.t
     out = Load()
     out.f = fi
     out.t = ti
-    return out
+    return add_new(P, N, C, L, periodic, status, i, xi, ri, kni, out)
 
 
 @wp.kernel

@@ -297,10 +297,17 @@ def pair_pass(ctx) -> None:
     wp.launch(kc.pair_forces, pairs, inputs=args, device=ctx.device)
 
 
-def contact_forces(ctx) -> None:
-    """f, t <- the contact forces of every particle: the pair pass, then the gather (device
-    work; kernels/contacts.py)."""
+def contact_forces(ctx, serial: bool = False) -> None:
+    """f, t <- the contact forces of every particle (device work): the pair pass, then the
+    gather (kernels/contacts.py), or with `serial` both as one ordered loop in one thread
+    (kernels/serial.py: the CPU's form, the same bits)."""
     from ..kernels import contacts as kc
 
+    if serial:
+        from ..kernels import serial as ks
+
+        args = [*ctx.tables(), ctx.material, ctx.status]
+        wp.launch(ks.serial_contacts, 1, inputs=args, device=ctx.device)
+        return
     pair_pass(ctx)
     wp.launch(kc.gather_contacts, ctx.n, inputs=[*ctx.tables(), ctx.status], device=ctx.device)

@@ -1,12 +1,16 @@
-"""Step options of a Simulation (the StepOptions mixin): the fused gather + integrator step
-and the spatial re-sort schedule."""
+"""Step options of a Simulation (the StepOptions mixin): the fused gather + integrator step,
+the serial contact loop and the spatial re-sort schedule."""
 
 from __future__ import annotations
 
+import warp as wp
+
+from ..errors import InputError
+
 
 class StepOptions:
-    """Needs _fuse, _invalidate, force_terms, _integrator, resort_every, _resort_at and
-    diagnostics."""
+    """Needs _fuse, _serial, device, _invalidate, force_terms, _integrator, resort_every,
+    _resort_at and diagnostics."""
 
     @property
     def fuse(self) -> bool:
@@ -20,6 +24,22 @@ class StepOptions:
     @fuse.setter
     def fuse(self, value: bool) -> None:
         self._fuse = bool(value)
+        self._invalidate()
+
+    @property
+    def serial(self) -> bool:
+        """Evaluate the contact forces as one ordered loop in one thread (kernels/serial.py:
+        each pair's evaluation is also its lower particle's share, no second pass) instead
+        of the pair pass and the gather as two parallel kernels; bit-identical results.
+        Default: on for the CPU (a single-threaded backend), off for CUDA, where it cannot
+        be turned on. A fused step (`fuse`) uses the two kernels."""
+        return self._serial
+
+    @serial.setter
+    def serial(self, value: bool) -> None:
+        if value and wp.get_device(self.device).is_cuda:
+            raise InputError("serial contact forces run on the CPU only (one thread for the whole system)")
+        self._serial = bool(value)
         self._invalidate()
 
     def _fusable(self, chunk: int, cuda_graph: bool) -> bool:

@@ -80,7 +80,8 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
         for term in force_terms: term.apply(ctx)   # ForceTerm: adds into f / t
         integrator.apply(ctx)                      # Integrator: v, w, x via commit_position
 
-    (with no force term, gather and integrator are one kernel: `fuse`)
+    (with no force term, gather and integrator are one kernel: `fuse`; on the CPU, pair pass
+    and gather are one ordered loop: `serial`)
 
     then, after every chunk of steps, on the host: one status read -> CapacityError /
     DivergenceError, tables grown when their fullest row passes 75 % (history kept),
@@ -147,6 +148,7 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
         self._graphs = GraphCache()
         self._ctxs: dict[int, StepContext] = {}  # by position buffer (fused steps swap them)
         self._fuse = wp.get_device(self.device).is_cuda  # StepOptions.fuse: why not on the CPU
+        self._serial = not self._fuse  # StepOptions.serial: the CPU runs the contacts as one loop
         self._fusing = False
         self._probe: Probe | None = None
         self._dt: float | None = None
@@ -301,7 +303,7 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
             self._integrator.fuse(ctx, self.state.spare_positions())
             self.state.swap_positions()
             return
-        contact_forces(ctx)
+        contact_forces(ctx, serial=self._serial)
         for term in self.force_terms:
             term.apply(ctx)
         self._integrator.apply(ctx)
@@ -317,6 +319,7 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
             tuple((id(t), t.launch_key()) for t in self.force_terms),
             id(self.neighbors.grid),
             self._fusing,
+            self._serial,
         )
 
     def run(self, steps: int, *, chunk: int = 64) -> Simulation:
