@@ -25,7 +25,7 @@ the particle's id (its label, P.label: a spatial re-sort moves no draw), so the 
 import warp as wp
 
 from .contacts import BONDED, NEW_BOND, OPEN, claim_slot, partner
-from .integrate import commit_position, external_force
+from .integrate import commit_position, external_force, finite
 from .space import min_image
 from .tables import Candidates, ContactRows, Particles, label_of
 
@@ -163,7 +163,7 @@ def bd_integrate(
             )
             P.w[i] = P.t[i] / gr + xr * (ar / dt)
     xn = P.x[i] + dx
-    ok = wp.isfinite(xn) and wp.isfinite(dx)
+    ok = finite(xn) and finite(dx)
     commit_position(i, xn, ok, P, N, half_skin, L, periodic, rebuild, status)
 
 

@@ -11,7 +11,7 @@ separate kernels, so results are the same to the bit; f and t are stored as befo
 import warp as wp
 
 from .contacts import gather_particle
-from .integrate import commit_into, damped_step
+from .integrate import commit_into, damped_step, finite
 from .relax import quickmin_step
 from .tables import Candidates, ContactRows, Particles
 
@@ -38,7 +38,7 @@ def gather_damped(
     P.f[i] = q.f
     P.t[i] = q.t
     xi = damped_step(P, i, q.f, q.t, alpha, dt)
-    ok = wp.isfinite(xi) and wp.isfinite(P.v[i]) and wp.isfinite(P.w[i])
+    ok = finite(xi) and finite(P.v[i]) and finite(P.w[i])
     commit_into(x_out, i, xi, ok, P, N, half_skin, L, periodic, rebuild, status)
 
 
@@ -61,5 +61,5 @@ def gather_quickmin(
     P.f[i] = q.f
     P.t[i] = q.t
     xi = quickmin_step(P, i, q.f, q.t, dt)
-    ok = wp.isfinite(xi) and wp.isfinite(P.v[i]) and wp.isfinite(P.w[i])
+    ok = finite(xi) and finite(P.v[i]) and finite(P.w[i])
     commit_into(x_out, i, xi, ok, P, N, half_skin, L, periodic, rebuild, status)

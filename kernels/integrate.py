@@ -32,6 +32,15 @@ def damp(F: wp.vec3d, vel: wp.vec3d, alpha: wp.float64) -> wp.vec3d:
 
 
 @wp.func
+def finite(a: wp.vec3d) -> bool:
+    """Every component of a is finite: a - a is +0 for finite components and NaN otherwise,
+    and a sum with a NaN is NaN (no overflow: the terms are zeros). The same answer as
+    wp.isfinite without its library call per component on the CPU backend."""
+    d = a - a
+    return d[0] + d[1] + d[2] == wp.float64(0.0)
+
+
+@wp.func
 def external_force(P: Particles, i: int) -> wp.vec3d:
     """f_ext of particle i [N]: +0 while none is set (P.f_ext is then one zero entry), the
     same value, bit for bit, as a zeroed (N,) array would give."""
@@ -103,7 +112,7 @@ def integrate(
     """Damped central difference (module docstring)."""
     i = wp.tid()
     xi = damped_step(P, i, P.f[i], P.t[i], alpha, dt)
-    ok = wp.isfinite(xi) and wp.isfinite(P.v[i]) and wp.isfinite(P.w[i])
+    ok = finite(xi) and finite(P.v[i]) and finite(P.w[i])
     commit_position(i, xi, ok, P, N, half_skin, L, periodic, rebuild, status)
 
 

@@ -14,7 +14,7 @@ partner count).
 import warp as wp
 
 from .contacts import BONDED, has, kind_selected, partner, series
-from .integrate import commit_position, external_force
+from .integrate import commit_position, external_force, finite
 from .space import min_image
 from .tables import Candidates, ContactRows, Particles, inv_inertia_of, inv_mass_of, kn_of, ks_of, rank_of
 
@@ -143,7 +143,7 @@ def quickmin_integrate(
     kernels/integrate.integrate."""
     i = wp.tid()
     xi = quickmin_step(P, i, P.f[i], P.t[i], dt)
-    ok = wp.isfinite(xi) and wp.isfinite(P.v[i]) and wp.isfinite(P.w[i])
+    ok = finite(xi) and finite(P.v[i]) and finite(P.w[i])
     commit_position(i, xi, ok, P, N, half_skin, L, periodic, rebuild, status)
 
 

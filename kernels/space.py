@@ -21,14 +21,19 @@ def min_image(d: wp.vec3d, L: wp.vec3d, periodic: wp.vec3i) -> wp.vec3d:
 
 @wp.func
 def wrap(x: wp.vec3d, L: wp.vec3d, periodic: wp.vec3i) -> wp.vec3d:
-    """Position x wrapped into [0, L) along periodic axes."""
+    """Position x wrapped into [0, L) along periodic axes.
+
+    x - L floor(x / L) (0 if that rounds to L); for 0 < x < 0.99 L the floor is 0 and the
+    result is x itself, so the division is skipped there (the same bits; x = -0 takes the
+    formula, which gives +0)."""
     out = x
     for a in range(3):
         if periodic[a] != 0:
-            v = x[a] - L[a] * wp.floor(x[a] / L[a])
-            if v >= L[a]:
-                v = wp.float64(0.0)
-            out[a] = v
+            if not (x[a] > wp.float64(0.0) and x[a] < wp.float64(0.99) * L[a]):
+                v = x[a] - L[a] * wp.floor(x[a] / L[a])
+                if v >= L[a]:
+                    v = wp.float64(0.0)
+                out[a] = v
     return out
 
 
