@@ -104,7 +104,7 @@ def profile(sim: Simulation, device: str, reps: int = 50) -> dict:
         return 1e3 * (time.perf_counter() - t0) / reps
 
     def forces():
-        contact_forces(ctx)
+        contact_forces(ctx, serial=sim.serial)  # the engine's form (one loop on the CPU)
 
     def integrate():
         DampedLeapfrog(damping=0.7).apply(frozen)

@@ -3,10 +3,11 @@
     python benchmarks/engine_compare.py --device cuda --baseline .devbase \\
         --sizes 8000 1000000 20000000 --json out/compare.json
 
-`--baseline PATH` is a tree whose `warpgel` package (with `warpgel/kernels`) is imported with
-PYTHONPATH=PATH (e.g. .devbase: main e9bd648 with kernels/ moved to warpgel/kernels); the new
-engine is the `warpgel` this interpreter imports. Each engine runs in its own subprocess
-(fresh device memory), on the same packing file, for the same steps.
+`--baseline PATH [TAG=PATH ...]` names trees whose `warpgel` package (with `warpgel/kernels`)
+is imported with PYTHONPATH=PATH (e.g. .devbase: main e9bd648 with kernels/ moved to
+warpgel/kernels); the first is "old", others are tagged (`main=/tmp/main`). The new engine is
+the `warpgel` this interpreter imports. Each engine runs in its own subprocess (fresh device
+memory), on the same packing file, for the same steps, one after the other in this call.
 
 Packings (--packing), built once by the new tree and cached (--cache):
 
@@ -201,6 +202,15 @@ def _run_worker(tree: str | None, npz: Path, args, n: int) -> dict:
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
+def _baselines(specs: list[str]) -> list[tuple[str, str]]:
+    """[(tag, tree)] of --baseline: the first untagged one is "old", the rest "base2", ..."""
+    out = []
+    for k, spec in enumerate(specs):
+        tag, _, tree = spec.rpartition("=") if "=" in spec else ("", "", spec)
+        out.append((tag or ("old" if k == 0 else f"base{k + 1}"), tree))
+    return out
+
+
 def _line(tag: str, r: dict) -> str:
     if "error" in r:
         return f"  {tag:<4} FAILED: {r['error'].strip().splitlines()[-1]}"
@@ -218,7 +228,9 @@ def _line(tag: str, r: dict) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--device", default="cuda")
-    ap.add_argument("--baseline", default=None, help="tree of the old engine (PYTHONPATH root)")
+    ap.add_argument(
+        "--baseline", nargs="+", default=[], help="trees of older engines (PYTHONPATH roots; TAG=PATH)"
+    )
     ap.add_argument("--sizes", type=int, nargs="+", default=[8000, 1_000_000, 20_000_000])
     ap.add_argument("--packing", choices=("random", "dense"), default="random")
     ap.add_argument("--order", choices=("random", "morton", "tile"), default="random")
@@ -246,16 +258,21 @@ def main() -> None:
         npz, n = packing(args.packing, size, args.order, args.device, Path(args.cache))
         row = {"n": n, "packing": args.packing, "order": args.order}
         print(f"{args.packing} packing, ids {args.order}, N = {n} on {args.device}", flush=True)
-        engines = ([("old", args.baseline)] if args.baseline else []) + [("new", None)]
+        engines = _baselines(args.baseline) + [("new", None)]
         for tag, tree in engines:
             row[tag] = _run_worker(tree, npz, args, n)
             print(_line(tag, row[tag]), flush=True)
-        if "old" in row and "error" not in row["old"] and "error" not in row["new"]:
-            o, w = row["old"], row["new"]
+        for tag, _ in engines[:-1]:
+            o, w = row[tag], row["new"]
+            if "error" in o or "error" in w:
+                continue
             key = "particle_steps_per_cpu_s" if o.get("particle_steps_per_cpu_s") else "particle_steps_per_s"
-            row["speedup"] = w[key] / o[key]
-            row["bit_identical"] = o["positions_sha256"] == w["positions_sha256"]
-            print(f"  new / old = {row['speedup']:.2f}x, bit-identical: {row['bit_identical']}", flush=True)
+            same = o["positions_sha256"] == w["positions_sha256"]
+            row.setdefault("speedups", {})[tag] = w[key] / o[key]
+            row.setdefault("bit_identical_to", {})[tag] = same
+            if tag == "old":
+                row["speedup"], row["bit_identical"] = w[key] / o[key], same
+            print(f"  new / {tag} = {w[key] / o[key]:.2f}x, bit-identical: {same}", flush=True)
         rows.append(row)
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

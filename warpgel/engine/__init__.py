@@ -7,7 +7,7 @@
     bonds.py        Bonds mixin: install_bonds, bond_pairs
     geometry.py     Geometry mixin: prescribed motion, set_radii, grow_radii (on the device)
     resort.py       spatial re-sort during a run, ids kept as labels
-    options.py      StepOptions mixin: the fused step, the re-sort schedule
+    options.py      StepOptions mixin: the fused step, the serial contact loop, the re-sort schedule
     neighbors.py    NeighborList: cell list + candidate rows, grows itself
     status.py       host side of kernels/status.py: one read per chunk -> errors, table growth
     seams.py        ForceTerm / Integrator protocols and the StepContext they receive
