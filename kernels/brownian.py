@@ -27,7 +27,7 @@ import warp as wp
 from .contacts import BONDED, NEW_BOND, OPEN, claim_slot, partner
 from .integrate import commit_position, external_force
 from .space import min_image
-from .tables import Candidates, ContactRows, Particles, label_of
+from .tables import Candidates, ContactRows, Particles, candidate, label_of
 
 wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
 
@@ -92,7 +92,7 @@ def dlvo_forces(
     zero = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(0.0))
     fi = zero
     for k in range(N.count[i]):
-        q = N.rows[i, k]
+        q = candidate(N, i, k)
         if q < 0:
             continue
         j = partner(C, q, i)

@@ -25,7 +25,7 @@ import warp as wp
 from .contact_law import Load, Material, PairForce, canonical_pair_force, contact_load, pair_force, series
 from .space import min_image
 from .status import BROKEN_SHEAR, BROKEN_TENSILE, MAX_SLOTS, SLOT_OVERFLOW, raise_max
-from .tables import Candidates, ContactRows, Particles, kn_of
+from .tables import Candidates, ContactRows, Particles, candidate, kn_of
 
 wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
 
@@ -191,7 +191,7 @@ def gather_particle(
     if C.touched[i] != wp.int8(0):
         C.touched[i] = wp.int8(0)
         for k in range(N.count[i]):
-            p = N.rows[i, k]
+            p = candidate(N, i, k)
             if p >= 0:
                 if has(C.state[p], NEW):
                     if claim_slot(C, i, p, status) >= 0:
@@ -246,7 +246,7 @@ def install_bonds(
     if not kind_selected(kind_mask, P.kind[i]):
         return
     for k in range(N.count[i]):
-        p = N.rows[i, k]
+        p = candidate(N, i, k)
         if p >= 0:
             j = partner(C, p, i)
             if kind_selected(kind_mask, P.kind[j]):

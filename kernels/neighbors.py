@@ -2,13 +2,18 @@
 
 A pair (i, j) is a candidate when its surface gap is below `reach` (skin plus any
 interaction range beyond contact). Rows are sorted by partner id so that the order of
-force summation never depends on when the list was rebuilt.
+force summation never depends on when the list was rebuilt. The rows are compact (CSR,
+kernels.tables.Candidates): a rebuild counts the candidates of every row, testing each pair
+once (`count_candidates`: half the cell search), scans the counts into row starts
+(kernels/scan.py) and fills each row in id order (`fill_candidates`), searching only the
+neighbour cells where the count found a partner. Both passes run the same pair test
+(`near`, symmetric to the bit), so they agree.
 """
 
 import warp as wp
 
 from .space import min_image
-from .status import CANDIDATE_OVERFLOW, CELL_OCCUPANCY, MAX_CANDIDATES, REBUILDS, raise_max
+from .status import CANDIDATE_ENTRIES, CANDIDATE_OVERFLOW, CELL_OCCUPANCY, MAX_CANDIDATES, REBUILDS, raise_max
 from .tables import Candidates, ContactRows, Particles, label_of
 
 wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
@@ -103,8 +108,107 @@ def offset_range(dim: int, periodic: int) -> wp.vec2i:
     return wp.vec2i(-1, 1)
 
 
+@wp.func
+def axis_cells(c: int, dim: int, periodic: int) -> wp.vec3i:
+    """The distinct cell coordinates next to (and at) coordinate c along one axis: c - 1, c,
+    c + 1, wrapped on a periodic axis; -1 where there is none (off a closed axis, or a
+    repeat on a periodic axis of 1 or 2 cells: offset_range)."""
+    r = offset_range(dim, periodic)
+    out = wp.vec3i(-1, -1, -1)
+    for k in range(r[1] - r[0] + 1):
+        v = c + r[0] + k
+        if periodic != 0:
+            v = (v + dim) % dim
+        elif v < 0 or v >= dim:
+            v = -1
+        out[k] = v
+    return out
+
+
+@wp.func
+def mirrored(k: int, dim: int, periodic: int) -> int:
+    """Index in axis_cells of the cell seen back from cell k of axis_cells (offset -o for o)."""
+    if offset_range(dim, periodic)[0] == -1:
+        return 2 - k
+    return k  # offsets 0 (and +1 = -1 on a periodic axis of 2 cells)
+
+
+@wp.func
+def near(
+    P: Particles, xi: wp.vec3d, ri: wp.float64, j: int, L: wp.vec3d, periodic: wp.vec3i, reach: wp.float64
+) -> bool:
+    """Particle j is a candidate of the particle at xi of radius ri: gap below `reach` [m].
+    Symmetric to the bit: min_image(-d) = -min_image(d), r_i + r_j = r_j + r_i."""
+    d = min_image(P.x[j] - xi, L, periodic)
+    return wp.length(d) < ri + P.radius[j] + reach
+
+
+@wp.func
+def cell_start(cell_end: wp.array(dtype=wp.int32), fc: int) -> int:
+    """First place of cell fc in the cell list (its end is cell_end[fc])."""
+    if fc > 0:
+        return cell_end[fc - 1]
+    return 0
+
+
 @wp.kernel
-def build_candidates(
+def clear_candidates(N: Candidates):
+    """Rebuild pass 0: start and count zero (both accumulate with integer atomics)."""
+    i = wp.tid()
+    N.count[i] = 0
+    N.start[i] = 0
+
+
+@wp.kernel
+def count_candidates(
+    cell_end: wp.array(dtype=wp.int32),
+    cell_items: wp.array(dtype=wp.int32),
+    dims: wp.vec3i,
+    inv_cell: wp.vec3d,
+    P: Particles,
+    N: Candidates,
+    L: wp.vec3d,
+    periodic: wp.vec3i,
+    reach: wp.float64,
+):
+    """Rebuild pass 1, each pair once: thread i tests the particles of the neighbour cells of
+    a higher flat index than its own and those above i in its own cell. For each candidate
+    pair (i, j): start[i] and start[j] count it (the scan makes them row starts), and bit
+    9a + 3b + c of count[i] (count[j]) marks the neighbour cell (a, b, c) of axis_cells that
+    holds the partner: the cells the fill pass must visit."""
+    i = wp.tid()
+    xi = P.x[i]
+    ri = P.radius[i]
+    ci = cell_of(xi, inv_cell, dims, periodic)
+    own = flat_cell(ci, dims)
+    xs = axis_cells(ci[0], dims[0], periodic[0])
+    ys = axis_cells(ci[1], dims[1], periodic[1])
+    zs = axis_cells(ci[2], dims[2], periodic[2])
+    n = int(0)
+    mask = int(0)
+    for a in range(3):
+        for b in range(3):
+            for c in range(3):
+                if xs[a] >= 0 and ys[b] >= 0 and zs[c] >= 0:
+                    fc = flat_cell(wp.vec3i(xs[a], ys[b], zs[c]), dims)
+                    if fc >= own:
+                        for s in range(cell_start(cell_end, fc), cell_end[fc]):
+                            j = cell_items[s]
+                            if fc > own or j > i:
+                                if near(P, xi, ri, j, L, periodic, reach):
+                                    n += 1
+                                    mask = mask | (1 << (9 * a + 3 * b + c))
+                                    ma = mirrored(a, dims[0], periodic[0])
+                                    mb = mirrored(b, dims[1], periodic[1])
+                                    mc = mirrored(c, dims[2], periodic[2])
+                                    wp.atomic_add(N.start, j, 1)
+                                    wp.atomic_or(N.count, j, 1 << (9 * ma + 3 * mb + mc))
+    wp.atomic_add(N.start, i, n)
+    wp.atomic_or(N.count, i, mask)
+
+
+@wp.kernel
+def fill_candidates(
     cell_end: wp.array(dtype=wp.int32),
     cell_items: wp.array(dtype=wp.int32),
     dims: wp.vec3i,
@@ -116,51 +220,48 @@ def build_candidates(
     reach: wp.float64,
     status: wp.array(dtype=wp.int32),
 ):
-    """Row i of N.rows: partners j (sorted by id) whose gap is below `reach` [m]. The row's
-    full count goes to status[MAX_CANDIDATES] (and to CANDIDATE_OVERFLOW when it overflows)."""
+    """Rebuild pass 3 (after the scan of start): row i <- its partners, sorted by id
+    (insertion sort), from the cells marked in count[i]; count[i] <- the row's length (the
+    fullest row goes to status[MAX_CANDIDATES]). The entries in use go to
+    status[CANDIDATE_ENTRIES]; when they do not fit in N.items, every row is left empty and
+    status[CANDIDATE_OVERFLOW] = the entries needed (no truncated row)."""
     i = wp.tid()
+    total = N.start[N.count.shape[0]]
+    mask = N.count[i]
+    N.count[i] = 0
+    if i == 0:
+        raise_max(status, CANDIDATE_ENTRIES, total)
+        if total > N.items.shape[0]:
+            wp.atomic_max(status, CANDIDATE_OVERFLOW, total)
+    if total > N.items.shape[0]:
+        return
     xi = P.x[i]
     ri = P.radius[i]
-    cand = N.rows
-    cap = cand.shape[1]
     ci = cell_of(xi, inv_cell, dims, periodic)
-    rx = offset_range(dims[0], periodic[0])
-    ry = offset_range(dims[1], periodic[1])
-    rz = offset_range(dims[2], periodic[2])
+    xs = axis_cells(ci[0], dims[0], periodic[0])
+    ys = axis_cells(ci[1], dims[1], periodic[1])
+    zs = axis_cells(ci[2], dims[2], periodic[2])
+    row = N.items
+    base = N.start[i]
+    room = N.start[i + 1] - base
     n = int(0)
-    for ox in range(rx[0], rx[1] + 1):
-        for oy in range(ry[0], ry[1] + 1):
-            for oz in range(rz[0], rz[1] + 1):
-                c = wp.vec3i(ci[0] + ox, ci[1] + oy, ci[2] + oz)
-                inside = int(1)
-                for a in range(3):
-                    if periodic[a] != 0:
-                        c[a] = (c[a] + dims[a]) % dims[a]
-                    elif c[a] < 0 or c[a] >= dims[a]:
-                        inside = 0
-                if inside == 1:
-                    fc = flat_cell(c, dims)
-                    lo = int(0)
-                    if fc > 0:
-                        lo = cell_end[fc - 1]
-                    for s in range(lo, cell_end[fc]):
+    for a in range(3):
+        for b in range(3):
+            for c in range(3):
+                if (mask >> (9 * a + 3 * b + c)) & 1 != 0:
+                    fc = flat_cell(wp.vec3i(xs[a], ys[b], zs[c]), dims)
+                    for s in range(cell_start(cell_end, fc), cell_end[fc]):
                         j = cell_items[s]
-                        if j != i:
-                            d = min_image(P.x[j] - xi, L, periodic)
-                            if wp.length(d) < ri + P.radius[j] + reach:
-                                if n < cap:
-                                    k = n
-                                    while k > 0 and cand[i, k - 1] > j:
-                                        cand[i, k] = cand[i, k - 1]
-                                        k -= 1
-                                    cand[i, k] = j
+                        if j != i and n < room:
+                            if near(P, xi, ri, j, L, periodic, reach):
+                                k = n
+                                while k > 0 and row[base + k - 1] > j:
+                                    row[base + k] = row[base + k - 1]
+                                    k -= 1
+                                row[base + k] = j
                                 n += 1
-    N.count[i] = wp.min(n, cap)
-    if n > cap:
-        wp.atomic_max(status, CANDIDATE_OVERFLOW, n)
+    N.count[i] = n
     raise_max(status, MAX_CANDIDATES, n)
-    for k in range(n, cap):
-        cand[i, k] = -1
 
 
 @wp.kernel
@@ -169,20 +270,22 @@ def sort_rows_by_label(P: Particles, N: Candidates, C: ContactRows):
     sum over candidates runs in the order of an unsorted run (insertion sort; rows are short
     and nearly sorted)."""
     i = wp.tid()
+    row = N.items
+    b = N.start[i]
     for k in range(1, N.count[i]):
-        p = N.rows[i, k]
+        p = row[b + k]
         key = int(-1)
         if p >= 0:
             key = label_of(P, C.pa[p] + C.pb[p] - i)
         m = k
         while m > 0:
-            q = N.rows[i, m - 1]
+            q = row[b + m - 1]
             kq = int(-1)
             if q >= 0:
                 kq = label_of(P, C.pa[q] + C.pb[q] - i)
             if kq > key:
-                N.rows[i, m] = q
+                row[b + m] = q
                 m -= 1
             else:
                 break
-        N.rows[i, m] = p
+        row[b + m] = p

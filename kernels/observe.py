@@ -5,7 +5,7 @@ import warp as wp
 
 from .contacts import BONDED, has, kind_selected, partner, series
 from .space import min_image
-from .tables import Candidates, ContactRows, Particles, inv_inertia_of, inv_mass_of, kn_of, ks_of
+from .tables import Candidates, ContactRows, Particles, candidate, inv_inertia_of, inv_mass_of, kn_of, ks_of
 
 wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
 
@@ -125,7 +125,7 @@ def contact_counts(
     c = int(0)
     if kind_selected(kind_mask, P.kind[i]):
         for k in range(N.count[i]):
-            p = N.rows[i, k]
+            p = candidate(N, i, k)
             if p < 0:
                 continue
             j = partner(C, p, i)

@@ -1,7 +1,7 @@
 """The pair table at a neighbour rebuild: free the closed pairs, enter the new candidate pairs.
 
 Open contacts keep their pair id for as long as they stay open (the slot rows refer to
-them), so no history ever moves. At a rebuild, after kernels/neighbors.build_candidates has
+them), so no history ever moves. At a rebuild, after kernels/neighbors.fill_candidates has
 written each candidate row as sorted partner ids:
 
 1. `release_pairs` (per pair): every entry that is not an open contact is freed (its history
@@ -24,7 +24,7 @@ import warp as wp
 from .contacts import CAND, OPEN
 from .scan import BLOCK
 from .status import MAX_PAIRS, PAIR_OVERFLOW, raise_max
-from .tables import Candidates, ContactRows
+from .tables import Candidates, ContactRows, candidate
 
 wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
 
@@ -63,13 +63,14 @@ def open_pair(C: ContactRows, a: int, j: int) -> int:
 def mark_open(N: Candidates, C: ContactRows, need: wp.array(dtype=wp.int32)):
     """Step 2 (thread a; row a holds partner ids)."""
     a = wp.tid()
+    b = N.start[a]
     n = int(0)
     for k in range(N.count[a]):
-        j = N.rows[a, k]
+        j = N.items[b + k]
         if j > a:
             p = open_pair(C, a, j)
             if p >= 0:
-                N.rows[a, k] = -p - 2
+                N.items[b + k] = -p - 2
                 C.state[p] = wp.int8(int(C.state[p]) | CAND)
             else:
                 n += 1
@@ -102,7 +103,7 @@ def free_block_ranks(C: ContactRows, sums: wp.array(dtype=wp.int32)):
 def pending(N: Candidates, C: ContactRows, a: int, k: int) -> bool:
     """Entry k of row a (during step 4) is an upper candidate that is not an open contact:
     a partner id above a, or the encoded id of an entry allocated in this step (not OPEN)."""
-    e = N.rows[a, k]
+    e = candidate(N, a, k)
     if e >= 0:
         return e > a
     q = -e - 2
@@ -145,13 +146,13 @@ def allocate_pairs(
     k = r - off[a]
     c = int(0)
     for kk in range(N.count[a]):
-        e = N.rows[a, kk]
+        e = candidate(N, a, kk)
         if pending(N, C, a, kk):
             if c == k:
                 C.pa[p] = a
                 C.pb[p] = e
                 C.state[p] = wp.int8(CAND)
-                N.rows[a, kk] = -p - 2
+                N.items[N.start[a] + kk] = -p - 2
             c += 1
 
 
@@ -162,7 +163,7 @@ def upper_start(N: Candidates, j: int) -> int:
     hi = N.count[j]
     while lo < hi:
         mid = (lo + hi) // 2
-        if N.rows[j, mid] <= -2:
+        if candidate(N, j, mid) <= -2:
             hi = mid
         else:
             lo = mid + 1
@@ -170,21 +171,22 @@ def upper_start(N: Candidates, j: int) -> int:
 
 
 @wp.kernel
-def convert_lower(N: Candidates, C: ContactRows, start: wp.array(dtype=wp.int32)):
-    """Step 5a (thread i): lower candidates -> pair ids; start[i] = i's upper start."""
+def convert_lower(N: Candidates, C: ContactRows, upper: wp.array(dtype=wp.int32)):
+    """Step 5a (thread i): lower candidates -> pair ids; upper[i] = i's upper start."""
     i = wp.tid()
+    base = N.start[i]
     u = int(0)
-    while u < N.count[i] and N.rows[i, u] >= 0 and N.rows[i, u] < i:
+    while u < N.count[i] and N.items[base + u] >= 0 and N.items[base + u] < i:
         u += 1
-    start[i] = u
+    upper[i] = u
     for k in range(u):
-        j = N.rows[i, k]
+        j = N.items[base + k]
         lo = upper_start(N, j)
         hi = N.count[j]
         found = int(-1)
         while lo < hi:
             mid = (lo + hi) // 2
-            e = N.rows[j, mid]
+            e = candidate(N, j, mid)
             q = int(-1)
             b = N.count.shape[0]  # above any id: a pending (unallocated) entry sorts last
             if e <= -2:
@@ -197,16 +199,17 @@ def convert_lower(N: Candidates, C: ContactRows, start: wp.array(dtype=wp.int32)
                 lo = mid + 1
             else:
                 hi = mid
-        N.rows[i, k] = found
+        N.items[base + k] = found
 
 
 @wp.kernel
-def decode_upper(N: Candidates, start: wp.array(dtype=wp.int32)):
+def decode_upper(N: Candidates, upper: wp.array(dtype=wp.int32)):
     """Step 5b (thread i): the upper part of row i -> pair ids (-1 where none was allocated)."""
     i = wp.tid()
-    for k in range(start[i], N.count[i]):
-        e = N.rows[i, k]
+    base = N.start[i]
+    for k in range(upper[i], N.count[i]):
+        e = N.items[base + k]
         if e <= -2:
-            N.rows[i, k] = -e - 2
+            N.items[base + k] = -e - 2
         else:
-            N.rows[i, k] = -1
+            N.items[base + k] = -1

@@ -3,9 +3,9 @@
 Kernels write status only with integer atomics (atomic_add / atomic_max), so the values do
 not depend on thread order. The host reads the whole array once per chunk of steps
 (warpgel.engine.status): overflow and divergence slots raise, the counters are reported, and
-the fill levels (MAX_SLOTS, MAX_CANDIDATES, MAX_PAIRS) let the tables grow before they overflow.
+the fill levels (MAX_SLOTS, CANDIDATE_ENTRIES, MAX_PAIRS) let the tables grow before they overflow.
 
-Slot 0 is unused and stays zero (checkpoints written with 8 to 12 slots load unchanged: the
+Slot 0 is unused and stays zero (checkpoints written with 8 to 13 slots load unchanged: the
 missing slots are zero-padded).
 """
 
@@ -13,7 +13,7 @@ import warp as wp
 
 wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
 
-CANDIDATE_OVERFLOW = wp.constant(1)  # largest candidate count of a row that overflowed (0: none)
+CANDIDATE_OVERFLOW = wp.constant(1)  # candidate entries a rebuild needed beyond the flat array (0: none)
 SLOT_OVERFLOW = wp.constant(2)  # i + 1 of a particle whose slot row was full (0: none)
 NON_FINITE = wp.constant(3)  # i + 1 of a particle with a non-finite state (0: none)
 LEFT_BOX = wp.constant(4)  # i + 1 of a particle outside a closed axis (0: none)
@@ -25,7 +25,8 @@ MAX_SLOTS = wp.constant(9)  # highest number of occupied slots in any slot row
 MAX_CANDIDATES = wp.constant(10)  # highest candidate count of any row at a rebuild
 PAIR_OVERFLOW = wp.constant(11)  # new pairs that found no free pair-table entry (0: none)
 MAX_PAIRS = wp.constant(12)  # highest number of pair-table entries in use after a rebuild
-SIZE = 13
+CANDIDATE_ENTRIES = wp.constant(13)  # highest number of candidate entries (all rows) at a rebuild
+SIZE = 14
 
 NAMES = {
     "CANDIDATE_OVERFLOW": CANDIDATE_OVERFLOW,
@@ -40,6 +41,7 @@ NAMES = {
     "MAX_CANDIDATES": MAX_CANDIDATES,
     "PAIR_OVERFLOW": PAIR_OVERFLOW,
     "MAX_PAIRS": MAX_PAIRS,
+    "CANDIDATE_ENTRIES": CANDIDATE_ENTRIES,
 }
 
 

@@ -53,14 +53,23 @@ class ContactRows:
 
 @wp.struct
 class Candidates:
-    """Neighbour candidate rows (N, capacity) and the rebuild reference positions.
+    """Neighbour candidates in compact rows (CSR) and the rebuild reference positions.
 
-    rows[i, k] is the pair id (in ContactRows) of i's k-th candidate, sorted by partner id;
-    -1 after count[i] (and, transiently inside a rebuild, the partner id itself)."""
+    Row i is items[start[i] : start[i] + count[i]]: the pair ids (in ContactRows) of i's
+    candidates, sorted by partner id (transiently inside a rebuild: the partner ids
+    themselves). start is the exclusive prefix sum of count (start[N] = entries in use);
+    items has room for more (growth headroom). Read entry k of row i with `candidate`."""
 
-    rows: wp.array2d(dtype=wp.int32)  # pair ids, sorted by partner id; -1 after count[i]
-    count: wp.array(dtype=wp.int32)  # candidates of row i
+    start: wp.array(dtype=wp.int32)  # (N + 1,) first entry of row i in items
+    count: wp.array(dtype=wp.int32)  # (N,) candidates of row i
+    items: wp.array(dtype=wp.int32)  # (entries,) pair ids, row after row, each sorted by partner id
     x_ref: wp.array(dtype=wp.vec3d)  # positions at the last rebuild [m]
+
+
+@wp.func
+def candidate(N: Candidates, i: int, k: int) -> int:
+    """Entry k (< N.count[i]) of particle i's candidate row: a pair id, -1 if none."""
+    return N.items[N.start[i] + k]
 
 
 @wp.func

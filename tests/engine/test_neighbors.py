@@ -90,7 +90,7 @@ def test_boxes_of_one_or_two_cells_per_axis(device, rng, edge):
     sim.step()
     assert _engine_pairs(sim) == brute_pairs(s)
     nl = sim.neighbors
-    assert np.all(nl.count.numpy() == [len({j for j in row if j >= 0}) for row in nl.rows.numpy()])
+    assert np.all(nl.count.numpy() == [len({j for j in row if j >= 0}) for row in nl.host_rows()])
 
 
 def test_crowded_cell_loses_no_pair(device, rng):

@@ -103,11 +103,10 @@ def test_rejects_time_step_above_critical():
 
 
 def test_contact_capacity_overflow_raises(device):
+    """(The candidate rows: tests/engine/test_candidates.py, an overflow within a run.)"""
     s = random_packing(n=200, phi=0.5)
     with pytest.raises(CapacityError, match="contact slots exceeded"):
         Simulation(s, ContactModel(), device=device, contacts=2).run(1)
-    with pytest.raises(CapacityError, match="neighbour capacity exceeded"):
-        Simulation(s, ContactModel(), device=device, capacity=3).run(1)
 
 
 def test_diverging_run_stops_with_a_message():

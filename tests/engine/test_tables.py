@@ -15,14 +15,17 @@ MODEL = ContactModel(
 )
 
 
-def _compressing_run(capacity, contacts, chunk):
+def _compressing_run(capacity, contacts, chunk, ask=False):
     """A dilute packing whose radii grow from 0.6 R to 1.56 R in 25 stages (bonds installed
-    at stage 5): candidate rows and contact rows fill up as it densifies."""
+    at stage 5): candidate rows and contact rows fill up as it densifies. ask: keep the
+    candidate room given (grow_tables; otherwise the first rebuild sizes it)."""
     rng = np.random.default_rng(11)
     n = 300
     L = R * (4 * np.pi * n / (3 * 0.25)) ** (1 / 3)
     s = wg.Structure(rng.uniform(0, L, (n, 3)), 0.6 * R, wg.Box.cube(L))
     sim = Simulation(s, MODEL, device="cpu", capacity=capacity, contacts=contacts, skin=0.1 * R)
+    if ask:
+        sim.grow_tables(capacity=capacity)
     sim.dt = 0.2 * sim.critical_dt()
     sizes = []
     for k in range(25):
@@ -35,11 +38,11 @@ def _compressing_run(capacity, contacts, chunk):
 
 
 def test_growing_tables_give_bit_identical_results():
-    big, big_sizes = _compressing_run(64, 32, chunk=64)
-    tiny, tiny_sizes = _compressing_run(5, 4, chunk=1)
+    big, big_sizes = _compressing_run(64, 32, chunk=64, ask=True)
+    tiny, tiny_sizes = _compressing_run(1, 4, chunk=1)
     assert set(big_sizes) == {(64, 32)}  # never needed to grow
     caps, slots = zip(*tiny_sizes, strict=True)
-    assert caps[0] > 5 and slots[-1] > 4  # both tables grew ...
+    assert caps[0] > 1 and slots[-1] > 4  # both tables grew ...
     assert slots[5] == 4 < slots[-1]  # ... the contact rows after bonds and shear history existed
     assert tiny.n_bonds > 0 and np.any(tiny.table.fs.numpy() != 0)
     np.testing.assert_array_equal(tiny.positions, big.positions)

@@ -25,7 +25,7 @@ import numpy as np
 import warp as wp
 
 from ..errors import InputError
-from .status import grown_pairs
+from .status import grown_total
 
 PAIRS_PER_PARTICLE = 4  # initial pair-table entries per particle (the table grows by itself)
 
@@ -124,7 +124,7 @@ class ContactTable:
         s = status.read()
         if s[PAIR_OVERFLOW] == 0:
             return False
-        self.grow_pairs(grown_pairs(self.pair_capacity + int(s[PAIR_OVERFLOW])))
+        self.grow_pairs(grown_total(self.pair_capacity + int(s[PAIR_OVERFLOW])))
         status.array[PAIR_OVERFLOW : PAIR_OVERFLOW + 1].fill_(0)
         status.array[REBUILDS : REBUILDS + 1].fill_(int(s[REBUILDS]) - 1)
         return True
@@ -181,7 +181,7 @@ class ContactTable:
             )
         slot, a, b, f, st = from_mirror(part, np.asarray(fs, dtype=np.float64), np.asarray(bond))
         if len(a) > self.pair_capacity:
-            self.grow_pairs(grown_pairs(len(a)))
+            self.grow_pairs(grown_total(len(a)))
         size = self.pair_capacity
         pad = size - len(a)
         self.slot.assign(slot)
@@ -259,7 +259,7 @@ class ContactTable:
         if len(missing):
             free = np.flatnonzero(a < 0)
             if len(free) < len(missing):
-                self.grow_pairs(grown_pairs(self.pair_capacity + len(missing)))
+                self.grow_pairs(grown_total(self.pair_capacity + len(missing)))
                 a, b = self.pair_a.numpy(), self.pair_b.numpy()
                 free = np.flatnonzero(a < 0)
             new = free[: len(missing)]

@@ -35,7 +35,7 @@ from .state import ParticleState
 
 PER_PARTICLE = {  # component -> device arrays whose first axis is the particle
     "state": tuple(n for n in ParticleState.ARRAYS if n not in ("label", "rank")),  # labels: below
-    "neighbors": ("rows", "count", "x_ref"),
+    "neighbors": ("x_ref",),  # the candidate rows (CSR): NeighborList.reorder
     "table": ("slot", "fill", "touched"),
 }
 
@@ -56,6 +56,7 @@ def reorder(sim, order: np.ndarray) -> None:
         comp = getattr(sim, part)
         for name in names:
             _permute(getattr(comp, name), order)
+    sim.neighbors.reorder(order)
     st.rho = np.ascontiguousarray(np.broadcast_to(st.rho, (sim.n,))[order])
     st.kind_host = st.kind_host[order]
     if getattr(st, "_stiff_host", None) is not None:

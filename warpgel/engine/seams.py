@@ -20,7 +20,7 @@ class StepContext:
     particles: kernels.tables.Particles (x, v, w, f, t, f_ext, radius, kn, ks, inv_mass,
         inv_inertia, kind, motion, label, rank); contacts: kernels.tables.ContactRows (slot
         rows of pair ids, the pair table pa, pb, fs, state); candidates:
-        kernels.tables.Candidates (rows of pair ids, count, x_ref);
+        kernels.tables.Candidates (compact rows of pair ids: start, count, items; x_ref);
     L: box edges (vec3d) [m]; periodic: vec3i; dt: time step [s]; half_skin: skin / 2 [m]
         (commit_position's rebuild threshold); damping: the ContactModel's local damping
         alpha [-]; material: kernels.contacts.Material of the contact law;

@@ -38,7 +38,7 @@ def _check_settings(n, density_scaling, capacity, contacts, safety) -> None:
         raise InputError(f"density_scaling must be finite and > 0, got {density_scaling}")
     if capacity < 1 or contacts < 1:
         raise InputError("capacity and contacts must be at least 1")
-    if max(capacity, contacts) >= 2**31:  # a Warp array dimension is a signed 32-bit integer
+    if max(capacity * n, contacts) >= 2**31:  # a Warp array dimension is a signed 32-bit integer
         raise InputError(
             f"{max(capacity, contacts):.3g} neighbour or contact slots per particle: the system is far "
             "too dilute or its particle sizes too different (check phi, q_max, capacity, contacts)"
@@ -60,9 +60,11 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
     skin : neighbour skin [m] (default 0.2 * max radius); candidates are rebuilt only when a
         particle moved or grew by more than skin / 2.
     reach : extra interaction range beyond contact [m] for non-contact force terms.
-    capacity : initial neighbour candidates per particle; contacts : initial contact slots per
-        particle. Both tables grow by themselves (docs/engine.md); an overflow between two
-        checks raises CapacityError.
+    capacity : room for neighbour candidates per particle (mean) until the first rebuild,
+        which sizes the compact candidate rows with the pair table (two entries per pair
+        entry: warpgel/engine/neighbors.py); contacts : initial contact slots per particle.
+        Both tables grow by themselves (docs/engine.md); an overflow between two checks
+        raises CapacityError.
     density_scaling : factor on every mass and inertia (time-step scaling for quasi-static
         protocols); reported in `info()`.
     graph : capture steps in CUDA graphs (CUDA only).
@@ -187,7 +189,7 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
 
     skin = property(lambda self: self.neighbors.skin, doc="Neighbour skin [m].")
     reach = property(lambda self: self.neighbors.reach, doc="Interaction range beyond contact [m].")
-    capacity = property(lambda self: self.neighbors.capacity, doc="Candidate slots per particle.")
+    capacity = property(lambda self: self.neighbors.capacity, doc="Candidate room per particle (mean).")
     n_slots = property(lambda self: self.table.slots, doc="Contact slots per particle.")
     density_scaling = property(lambda self: self.state.density_scaling, doc="Mass scaling factor.")
 
@@ -253,22 +255,24 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
 
     def update_neighbors(self) -> None:
         """Rebuild the candidate rows and the pair table now if a rebuild is pending (host
-        call, outside graphs). A pair table too small for the new candidates grows and the
-        rebuild is repeated (inside a run such an overflow raises CapacityError)."""
+        call, outside graphs). Candidate entries or a pair table too small for the new
+        candidates grow and the rebuild is repeated (inside a run such an overflow raises
+        CapacityError)."""
         self.neighbors.host_request = False
-        for _ in range(4):  # again if the check grew the cell list or the pair table
+        for _ in range(6):  # again if the check grew the cell list, the candidates or the pairs
             if not self.neighbors.pending():
                 return
             self._rebuild()
-            if self.table.fit_pairs(self.status):
+            if self.neighbors.fit(self.status, self.table.pair_capacity) or self.table.fit_pairs(self.status):
                 self.request_rebuild()
                 continue
             self._check_status()
 
     def grow_tables(self, capacity: int | None = None, contacts: int | None = None) -> None:
-        """Enlarge the neighbour candidate rows to `capacity` and the contact rows to
-        `contacts` slots (None keeps a table); history kept, graphs dropped, a rebuild
-        requested. Growth changes no result (padding at the row end); shrinking raises."""
+        """Enlarge the neighbour candidate entries to `capacity` per particle (capacity x N in
+        all) and the contact rows to `contacts` slots (None keeps a table); history kept,
+        graphs dropped, a rebuild requested. Growth changes no result (padding at the row
+        end); shrinking raises."""
         for name, v in (("capacity", capacity), ("contacts", contacts)):
             if v is not None and not (isinstance(v, int | np.integer) and v >= 1):
                 raise InputError(f"grow_tables: {name} must be an integer >= 1, got {v!r}")

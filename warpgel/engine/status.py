@@ -5,10 +5,12 @@ kernels): one device->host copy of the status array, then in this order
 
 1. CANDIDATE_OVERFLOW, PAIR_OVERFLOW, SLOT_OVERFLOW raise CapacityError; NON_FINITE, LEFT_BOX raise
    DivergenceError (the messages say what to do);
-2. table growth: when the fullest candidate row (MAX_CANDIDATES) or contact row (MAX_SLOTS)
-   passes 75 % of its capacity, that table grows to 1.5 x the fullest row + 8, and the pair
-   table to 1.2 x its entries in use + 64 when they pass 85 % (history kept, graphs dropped,
-   a rebuild requested; growth changes no result);
+2. table growth: when the fullest contact row (MAX_SLOTS) passes 75 % of its width, the
+   slot rows grow to 1.5 x the fullest row + 8 (a rebuild requested); the two tables that
+   hold a total over all particles, the pair table (MAX_PAIRS) and the flat array of
+   candidate entries (CANDIDATE_ENTRIES), grow to 1.2 x their entries in use + 64 when they
+   pass 85 %, and the candidate entries to two per pair-table entry at least
+   (NeighborList.room) (history and rows kept, graphs dropped; growth changes no result);
 3. counters (rebuilds, broken bonds) into sim.diagnostics.
 """
 
@@ -22,10 +24,10 @@ import warp as wp
 
 from ..errors import CapacityError, DivergenceError
 
-GROW_AT = 0.75  # fill fraction of the fullest row that triggers growth
+GROW_AT = 0.75  # fill fraction of the fullest slot row that triggers growth
 
 
-PAIRS_GROW_AT = 0.85  # fill fraction of the pair table that triggers its growth
+TOTAL_GROW_AT = 0.85  # fill fraction of the pair table / candidate entries that triggers growth
 
 
 def grown(fullest: int) -> int:
@@ -33,10 +35,10 @@ def grown(fullest: int) -> int:
     return int(math.ceil(1.5 * fullest)) + 8
 
 
-def grown_pairs(used: int) -> int:
-    """New pair-table size for `used` entries (fill ~83 % after). Tighter than the rows: the
-    pair table holds a total over all N particles, which changes by a small fraction between
-    two checks, while one row can fill up at once."""
+def grown_total(used: int) -> int:
+    """New size of the pair table or of the candidate entries for `used` entries (fill ~83 %
+    after). Tighter than the slot rows: these hold a total over all N particles, which
+    changes by a small fraction between two checks, while one row can fill up at once."""
     return int(math.ceil(1.2 * used)) + 64
 
 
@@ -93,9 +95,10 @@ def _check_errors(sim, s) -> None:
 
     if s[ks.CANDIDATE_OVERFLOW] > 0:
         raise CapacityError(
-            f"neighbour capacity exceeded: a particle has {int(s[ks.CANDIDATE_OVERFLOW])} candidates "
-            f"but capacity is {sim.capacity}; create the Simulation with a larger capacity= "
-            "(or a smaller skin)"
+            f"neighbour capacity exceeded: a rebuild during a run found {int(s[ks.CANDIDATE_OVERFLOW])} "
+            f"candidate entries, room for {sim.neighbors.entries} (they grow at the per-chunk check "
+            "and before a run; use a shorter chunk or a larger capacity= if the packing changes "
+            "this fast)"
         )
     if s[ks.PAIR_OVERFLOW] > 0:
         raise CapacityError(
@@ -125,12 +128,14 @@ def check(sim) -> None:
 
     s = sim.status.read()
     _check_errors(sim, s)
-    cap = grown(int(s[ks.MAX_CANDIDATES])) if s[ks.MAX_CANDIDATES] > GROW_AT * sim.capacity else None
-    slots = grown(int(s[ks.MAX_SLOTS])) if s[ks.MAX_SLOTS] > GROW_AT * sim.n_slots else None
-    if cap is not None or slots is not None:
-        sim.grow_tables(capacity=cap, contacts=slots)
-    if s[ks.MAX_PAIRS] > PAIRS_GROW_AT * sim.table.pair_capacity:
-        sim.table.grow_pairs(grown_pairs(int(s[ks.MAX_PAIRS])))
+    if s[ks.MAX_SLOTS] > GROW_AT * sim.n_slots:
+        sim.grow_tables(contacts=grown(int(s[ks.MAX_SLOTS])))
+    if s[ks.MAX_PAIRS] > TOTAL_GROW_AT * sim.table.pair_capacity:
+        sim.table.grow_pairs(grown_total(int(s[ks.MAX_PAIRS])))
+    nl = sim.neighbors
+    nl.grow(nl.room(sim.table.pair_capacity))  # candidate entries follow the pair table
+    if s[ks.CANDIDATE_ENTRIES] > TOTAL_GROW_AT * nl.entries:
+        nl.grow(grown_total(int(s[ks.CANDIDATE_ENTRIES])))
     d = sim.diagnostics
     d.broken_tensile = int(s[ks.BROKEN_TENSILE])
     d.broken_shear = int(s[ks.BROKEN_SHEAR])
