@@ -21,11 +21,13 @@ for step in "$@"; do
     tests)   timeout ${T_TESTS:-270} python3 -m pytest -q -m cuda -p no:cacheprovider -rs tests 2>&1 | tail -30 > "$OUT/cuda_tests.log" ;;
     shear)   timeout ${T_SHEAR:-120} python3 benchmarks/shear_step.py --device cuda --input .devdata/ch8/bd_14_s0.h5 \
                --cycles 10 --steps-per-cycle 40000 2>&1 | quiet > "$OUT/shear8000.log" ;;
-    compare) timeout ${T_COMPARE:-200} python3 benchmarks/engine_compare.py --device cuda --baseline .devbase \
+    compare) timeout ${T_COMPARE:-200} python3 benchmarks/engine_compare.py --device cuda --baseline old=.devbase fma=.devfma \
                --sizes ${SIZES:-8000 1000000} --repeat 1 --json "$OUT/compare.json" 2>&1 | quiet > "$OUT/compare.log" ;;
     frame)   timeout ${T_FRAME:-90} python3 benchmarks/rerun_frame.py --device cuda --fetch-only --sizes 1000000 2>&1 | quiet > "$OUT/frame_fetch.log" ;;
     table)   timeout ${T_TABLE:-240} python3 studies/ch8_table.py --out "$OUT/ch8_shear" --structures .devdata/ch8 \
                --n 8000 --device cuda --jobs ${P:-6} --cycles 10 --steps-per-cycle 40000 2>&1 | quiet | tail -40 > "$OUT/ch8_table.log" ;;
+    fused)   timeout ${T_FUSED:-150} sh -c 'for f in "" --no-fuse; do python3 benchmarks/dem_step.py --device cuda \
+               --sizes ${FSIZES:-1000000} $f; done' 2>&1 | quiet > "$OUT/fused.log" ;;
     fma)     timeout ${T_FMA:-200} python3 benchmarks/engine_compare.py --device cuda --baseline .devfma \
                --sizes ${SIZES:-8000 1000000} --repeat 1 --no-profile --json "$OUT/compare_fma.json" 2>&1 | quiet > "$OUT/compare_fma.log" ;;
     drift)   timeout ${T_DRIFT:-150} python3 benchmarks/cpu_gpu_drift.py --n 2000 --steps ${DRIFT_STEPS:-20000} \
