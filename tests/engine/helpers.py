@@ -40,3 +40,15 @@ def brute_pairs(structure, scale=1.0):
         for j in np.flatnonzero(d < scale * (r[i] + r[i + 1 :])):
             out.add((i, i + 1 + int(j)))
     return out
+
+
+def benchmark(name: str):
+    """benchmarks/<name>.py as a module (its builders and measurements)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod

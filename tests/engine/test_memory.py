@@ -6,7 +6,7 @@ import warp as wp
 
 from warpgel.engine import ContactModel, Simulation
 
-from .helpers import lattice_gas, mass, random_packing
+from .helpers import benchmark, lattice_gas, mass, random_packing
 
 
 def _gas(**kw):
@@ -148,24 +148,12 @@ def test_a_cpu_run_allocates_no_spare_position_buffer():
     assert sim.state.x_spare is not None
 
 
-def _dem_step():
-    """benchmarks/dem_step.py as a module (its packing and its device_bytes)."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "dem_step.py"
-    spec = importlib.util.spec_from_file_location("dem_step", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_the_dem_step_packing_takes_at_most_400_bytes_per_particle():
     """Issue 16: <= 400 B per particle on the CPU. The dem_step packing (random, bonded) at
     N = 2000 has the per-particle make-up of N = 8000 (6.9 candidates and 3.46 pair entries
     in use per particle at both; 393 B here, 392 B at 8000: docs/benchmarks.md). The compact
     candidate rows take start + count (8 B) and 2 int32 entries per pair-table entry."""
-    bench = _dem_step()
+    bench = benchmark("dem_step")
     n = 2000
     s, _ = bench.random_packing(n, "cpu")
     model = ContactModel(
