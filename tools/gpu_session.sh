@@ -6,6 +6,7 @@
 #                                                  carried N = 8000 structures (.devdata/ch8)
 #   fma drift big ch8gen ch8table: fuse_fp cost (.devfma = this tree with FMA contraction on),
 #   CPU-GPU drift, the 2e7 row, ch8 structures (JOBS=...) into /root/ch8, the ch8 table on them
+#   locality: a 1e6-particle BD run with and without the in-run re-sort (issue 16, ~200 s)
 # Every step writes its result under $OUT as it finishes.
 set -u
 OUT=${OUT:-out}; mkdir -p "$OUT"
@@ -32,6 +33,8 @@ for step in "$@"; do
                --sizes ${SIZES:-8000 1000000} --repeat 1 --no-profile --json "$OUT/compare_fma.json" 2>&1 | quiet > "$OUT/compare_fma.log" ;;
     drift)   timeout ${T_DRIFT:-150} python3 benchmarks/cpu_gpu_drift.py --n 2000 --steps ${DRIFT_STEPS:-20000} \
                --json "$OUT/drift.json" 2>&1 | quiet > "$OUT/drift.log" ;;
+    locality) timeout ${T_LOC:-280} python3 benchmarks/locality.py --device cuda --n 1000000 --steps ${LOC_STEPS:-20000} \
+               --windows 10 --json "$OUT/locality.json" 2>&1 | quiet > "$OUT/locality.log" ;;
     big)     timeout ${T_BIG:-280} python3 benchmarks/engine_compare.py --device cuda --sizes 20000000 --steps 200 \
                --no-profile --timeout 270 --json "$OUT/compare_2e7.json" 2>&1 | quiet > "$OUT/compare_2e7.log" ;;
     ch8gen)  mkdir -p /root/ch8 /root/ch8ck   # a carried .devdata/ch8{,ck} (an earlier session's tar) goes on
