@@ -2,6 +2,7 @@
 list."""
 
 import numpy as np
+import pytest
 import warp as wp
 
 from warpgel.engine import ContactModel, Simulation
@@ -146,6 +147,23 @@ def test_a_cpu_run_allocates_no_spare_position_buffer():
     sim.fuse = True
     sim.run(2)
     assert sim.state.x_spare is not None
+
+
+@pytest.mark.cuda
+def test_cuda_fuses_by_default_only_below_the_size_where_it_pays(monkeypatch):
+    """On CUDA the fused step is the default below FUSE_MAX_N particles (launch-bound steps);
+    at and above it the spare position buffer (24 B per particle) is not allocated and the
+    contacts still run as the two parallel kernels (the serial loop is CPU-only)."""
+    import warpgel.engine.simulation as simulation
+
+    s, v = lattice_gas(n_side=4, spacing=3.0)
+    for limit, fused in ((s.n + 1, True), (s.n, False)):
+        monkeypatch.setattr(simulation, "FUSE_MAX_N", limit)
+        sim = Simulation(s, ContactModel(damping=0.0), device="cuda")
+        sim.velocities = v
+        sim.run(4)
+        assert sim.fuse is fused and sim.serial is False
+        assert (getattr(sim.state, "x_spare", None) is not None) is fused
 
 
 def test_the_dem_step_packing_takes_at_most_400_bytes_per_particle():

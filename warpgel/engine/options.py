@@ -7,6 +7,8 @@ import warp as wp
 
 from ..errors import InputError
 
+FUSE_MAX_N = 200_000  # the fused step's default on CUDA stops here (StepOptions.fuse)
+
 
 class StepOptions:
     """Needs _fuse, _serial, device, _invalidate, force_terms, _integrator, resort_every,
@@ -16,9 +18,11 @@ class StepOptions:
     def fuse(self) -> bool:
         """Fuse the contact gather with the integrator step when no force term runs between
         them and the integrator offers it (DampedLeapfrog, QuickMin): one kernel less per step,
-        bit-identical results (kernels/fused.py). Default: on for CUDA devices (one launch less
-        per step where a thesis-scale step is launch-bound), off on the CPU, where it measured
-        no gain and its second position buffer would cost 24 B per particle."""
+        bit-identical results (kernels/fused.py). Default: on for CUDA devices below
+        FUSE_MAX_N particles (one launch less per step where a step is launch-bound: +6.9 %
+        at N = 8 000, +1.8 % at 1e5, +0.2 % at 1e6 on an H100, docs/benchmarks.md), off on the
+        CPU, where it measured no gain, and at larger N, where its second position buffer
+        (24 B per particle) buys nothing."""
         return self._fuse
 
     @fuse.setter

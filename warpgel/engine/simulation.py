@@ -24,7 +24,7 @@ from .integrators import DampedLeapfrog
 from .model import ContactModel
 from .neighbors import NeighborList
 from .observables import Observables, Probe
-from .options import StepOptions
+from .options import FUSE_MAX_N, StepOptions
 from .seams import ForceTerm, Integrator, StepContext
 from .state import ParticleState, StateAccess
 from .status import Diagnostics, Status
@@ -149,8 +149,9 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
         self.use_graph = bool(graph)
         self._graphs = GraphCache()
         self._ctxs: dict[int, StepContext] = {}  # by position buffer (fused steps swap them)
-        self._fuse = wp.get_device(self.device).is_cuda  # StepOptions.fuse: why not on the CPU
-        self._serial = not self._fuse  # StepOptions.serial: the CPU runs the contacts as one loop
+        cuda = wp.get_device(self.device).is_cuda
+        self._fuse = cuda and self.n < FUSE_MAX_N  # StepOptions.fuse: why not on the CPU or at large N
+        self._serial = not cuda  # StepOptions.serial: the CPU runs the contacts as one loop
         self._fusing = False
         self._probe: Probe | None = None
         self._dt: float | None = None
