@@ -52,3 +52,23 @@ def benchmark(name: str):
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
+
+
+def sheared_bonded(n: int, device: str, resort: int = 0, seed: int = 7):
+    """A random bonded packing at Phi = 0.45 (bonds within 1.05 (r_i + r_j), weak enough to
+    break), its bottom tenth driven along x at 1 mm/s and every particle pulled down by
+    1e-9 N: bonds break, contacts open and close, the neighbour list rebuilds. Returns the
+    Simulation (not yet run) and the generator that placed it (for further draws)."""
+    from warpgel.engine import ContactModel, Simulation
+
+    rng = np.random.default_rng(seed)
+    L = R * (4 * np.pi * n / (3 * 0.45)) ** (1 / 3)
+    s = wg.Structure(rng.uniform(0, L, (n, 3)), R, wg.Box.cube(L))
+    model = ContactModel(
+        kn=100.0, ks=10.0, friction=0.3, damping=0.7, bond_normal_strength=2e-6, bond_shear_strength=2e-6
+    )
+    sim = Simulation(s, model, device=device, resort=resort)
+    sim.install_bonds(eps=0.05)
+    sim.set_prescribed(sim.positions[:, 2] < 0.1 * L, velocity=(1e-3, 0.0, 0.0))
+    sim.set_external_force((0.0, 0.0, -1e-9))
+    return sim, rng

@@ -6,27 +6,16 @@ import numpy as np
 import pytest
 
 import warpgel as wg
-from warpgel.engine import ContactModel, Simulation
 from warpgel.engine import contacts as engine_contacts
 from warpgel.engine.resort import reorder
 
 from ..brownian.helpers import D0, bd_system, lattice
-from .helpers import R
+from .helpers import sheared_bonded
 
 
 def _dem(resort: int = 0, fuse: bool = True):
-    rng = np.random.default_rng(7)
-    n, phi = 2000, 0.45
-    L = R * (4 * np.pi * n / (3 * phi)) ** (1 / 3)
-    s = wg.Structure(rng.uniform(0, L, (n, 3)), R, wg.Box.cube(L))
-    model = ContactModel(
-        kn=100.0, ks=10.0, friction=0.3, damping=0.7, bond_normal_strength=2e-6, bond_shear_strength=2e-6
-    )
-    sim = Simulation(s, model, device="cuda", resort=resort)
+    sim, _ = sheared_bonded(2000, "cuda", resort)
     sim.fuse = fuse
-    sim.install_bonds(eps=0.05)
-    sim.set_prescribed(sim.positions[:, 2] < 0.1 * L, velocity=(1e-3, 0.0, 0.0))
-    sim.set_external_force((0.0, 0.0, -1e-9))
     sim.run(1024)
     return sim
 

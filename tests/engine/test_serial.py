@@ -13,7 +13,7 @@ from warpgel.engine.resort import reorder
 from warpgel.protocols.relax import Relax
 
 from ..brownian.helpers import D0, bd_system, lattice
-from .helpers import R
+from .helpers import R, sheared_bonded
 
 
 def _same(a: Simulation, b: Simulation) -> None:
@@ -26,20 +26,9 @@ def _same(a: Simulation, b: Simulation) -> None:
 
 
 def _dem(serial: bool, resort: int = 0) -> Simulation:
-    rng = np.random.default_rng(7)
-    n, phi = 300, 0.45
-    L = R * (4 * np.pi * n / (3 * phi)) ** (1 / 3)
-    s = wg.Structure(rng.uniform(0, L, (n, 3)), R, wg.Box.cube(L))
-    model = ContactModel(
-        kn=100.0, ks=10.0, friction=0.3, damping=0.7, bond_normal_strength=2e-6, bond_shear_strength=2e-6
-    )
-    sim = Simulation(s, model, device="cpu", resort=resort)
+    sim, rng = sheared_bonded(300, "cpu", resort)
     sim.serial = serial
-    sim.install_bonds(eps=0.05)
-    wall = sim.positions[:, 2] < 0.1 * L
-    sim.set_prescribed(wall, velocity=(1e-3, 0.0, 0.0))
-    sim.set_external_force((0.0, 0.0, -1e-9))
-    sim.velocities = rng.normal(scale=1e-3, size=(n, 3))
+    sim.velocities = rng.normal(scale=1e-3, size=(sim.n, 3))
     return sim
 
 
