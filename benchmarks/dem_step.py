@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import time
 
 import numpy as np
@@ -121,6 +122,36 @@ def profile(sim: Simulation, device: str, reps: int = 50) -> dict:
     }
 
 
+def rebuild_kernels(sim: Simulation, reps: int = 20) -> dict:
+    """Milliseconds per rebuild of each kernel of a neighbour rebuild, largest first: CUDA
+    kernel timers on a GPU; on the CPU, where a launch returns when its kernel is done, the
+    wall time of each launch."""
+    sim._rebuild()
+    out: dict[str, float] = {}
+    if wp.get_device(sim.device).is_cpu:
+        launch = wp.launch
+
+        def timed(kernel, *a, **kw):
+            t0 = time.perf_counter()
+            launch(kernel, *a, **kw)
+            out[kernel.key] = out.get(kernel.key, 0.0) + 1e3 * (time.perf_counter() - t0) / reps
+
+        wp.launch = timed
+        try:
+            for _ in range(reps):
+                sim._rebuild()
+        finally:
+            wp.launch = launch
+        return dict(sorted(out.items(), key=lambda kv: -kv[1]))
+    with wp.ScopedTimer("rebuild", print=False, synchronize=True, cuda_filter=wp.TIMING_KERNEL) as t:
+        for _ in range(reps):
+            sim._rebuild()
+    for r in t.timing_results:
+        name = re.sub(r"_[0-9a-f]{6,}$", "", r.name.removeprefix("forward kernel "))  # kernel key
+        out[name] = out.get(name, 0.0) + r.elapsed / reps
+    return dict(sorted(out.items(), key=lambda kv: -kv[1]))
+
+
 def bench(
     n: int,
     device: str,
@@ -155,9 +186,11 @@ def bench(
     dt = time.perf_counter() - t0
     c = sim.contacts()
     nbytes = device_bytes(sim)  # before the profile, which allocates the fused step's buffer
-    parts = profile(sim, device) if wp.get_device(device).is_cuda else {}
+    cuda = wp.get_device(device).is_cuda
+    parts = profile(sim, device) if cuda else {}
     return {
         "kernel_ms": parts,
+        "rebuild_kernel_ms": rebuild_kernels(sim, 20 if cuda else 3),
         "packing": kind,
         **info,
         "resorted": resort,
@@ -205,6 +238,13 @@ def main() -> None:
         if r["kernel_ms"]:
             print(
                 "    ms per call: " + ", ".join(f"{k} {v:.3f}" for k, v in r["kernel_ms"].items()), flush=True
+            )
+        if r["rebuild_kernel_ms"]:
+            parts = r["rebuild_kernel_ms"]
+            print(
+                f"    rebuild kernels, ms ({sum(parts.values()):.3f} in all): "
+                + ", ".join(f"{k} {v:.3f}" for k, v in parts.items()),
+                flush=True,
             )
     if args.json:
         with open(args.json, "w") as f:

@@ -9,12 +9,19 @@ formulas as warpgel/dlvo.py:
              = F_vdw(r_cap)                          below (regularised, constant attraction)
     F_el(r)  = kappa V_el(d0) exp(-kappa (r - d0))
 
+Each pair once: `dlvo_pairs` (a thread per pair-table entry) evaluates the force of every
+unbonded candidate pair within the cut-off from canonical (min id, max id) arithmetic into
+f_pair; `dlvo_gather` (a thread per particle) adds them in candidate-row order. The sum and
+its order are those of a per-particle loop that evaluates each pair from both sides, so the
+two forms agree to the bit; the pair pass halves the evaluations and gives the GPU a thread
+per pair (at N = 8 000 a thread per particle walking ~14 candidates was latency-bound:
+38.9 us of a 57.7 us BD step on an H100).
+
 Bonding: an unbonded pair whose surface gap falls below `bond_gap` has reached the primary
-minimum and becomes an engine contact bond: each of its two particles' threads claims its slot
-(claim_slot) from identical canonical (min id, max id) arithmetic and writes the same pair
-state (OPEN | BONDED | NEW_BOND). NEW_BOND tells "bonded in this kernel by the partner's
-thread" from "bonded before" (the pair pass clears it). Bonded pairs feel only the engine's
-bond spring (their DLVO force is skipped).
+minimum and becomes an engine contact bond: its pair thread writes the pair state (OPEN |
+BONDED | NEW_BOND), then each of its two particles' threads claims its slot (claim_slot).
+NEW_BOND tells "bonded in this step" from "bonded before" (the pair pass clears it). Bonded
+pairs feel only the engine's bond spring (their DLVO force is skipped).
 
 Noise: counter-based, state = rand_init(int32(rand_init(seed, step_i)), id_i) with step_i a per-
 particle step counter advanced by the integrator (all entries equal the global BD step) and id_i
@@ -24,7 +31,7 @@ the particle's id (its label, P.label: a spatial re-sort moves no draw), so the 
 
 import warp as wp
 
-from .contacts import BONDED, NEW_BOND, OPEN, claim_slot, partner
+from .contacts import BONDED, CAND, NEW_BOND, OPEN, claim_slot, partner
 from .integrate import commit_position, external_force, finite
 from .space import min_image
 from .tables import Candidates, ContactRows, Particles, candidate, label_of
@@ -77,45 +84,69 @@ def eval_dlvo_force(
 
 
 @wp.kernel
-def dlvo_forces(
+def dlvo_pairs(
     P: Particles,
-    N: Candidates,
     C: ContactRows,
     L: wp.vec3d,
     periodic: wp.vec3i,
     params: wp.array(dtype=DLVOParams),
+    f_pair: wp.array(dtype=wp.vec3d),
+):
+    """DLVO pass 1, one thread per pair-table entry p (each pair once): f_pair[p] <- the DLVO
+    force on the higher particle b from the lower a (zero unless p is an unbonded candidate
+    pair within the cut-off); a pair reaching the primary minimum becomes a bond here
+    (OPEN | BONDED | NEW_BOND, written by this one thread), its slots are claimed in pass 2."""
+    q = wp.tid()
+    zero = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(0.0))
+    f_pair[q] = zero
+    if C.pa[q] < 0:
+        return
+    st = int(C.state[q])
+    if (st & CAND) == 0:
+        return
+    p = params[0]
+    a = wp.min(C.pa[q], C.pb[q])
+    b = wp.max(C.pa[q], C.pb[q])
+    d = min_image(P.x[b] - P.x[a], L, periodic)
+    r = wp.length(d)
+    if r < p.r_cut and r > wp.float64(0.0):
+        if (st & OPEN) != 0 and (st & BONDED) != 0:
+            return  # a bond: the engine's bond spring only (NEW_BOND is clear before this pass)
+        if p.bonding != 0 and r - (P.radius[a] + P.radius[b]) < p.bond_gap:
+            C.state[q] = wp.int8(st | OPEN | BONDED | NEW_BOND)
+        else:
+            F = dlvo_force(r, p)
+            n = d / r  # from a towards b
+            f_pair[q] = n * F
+
+
+@wp.kernel
+def dlvo_gather(
+    P: Particles,
+    N: Candidates,
+    C: ContactRows,
+    f_pair: wp.array(dtype=wp.vec3d),
     status: wp.array(dtype=wp.int32),
 ):
-    """Add the DLVO force of unbonded candidates to P.f[i]; bond pairs reaching the primary minimum."""
+    """DLVO pass 2, thread i: P.f[i] += its pairs' forces in candidate-row order (partner-id
+    order: the sum's order never depends on the rebuild or the thread schedule); each pair
+    bonded in pass 1 takes its slot in row i (claim_slot, in the same order)."""
     i = wp.tid()
-    p = params[0]
     zero = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(0.0))
     fi = zero
     for k in range(N.count[i]):
         q = candidate(N, i, k)
         if q < 0:
             continue
-        j = partner(C, q, i)
-        a = wp.min(i, j)
-        b = wp.max(i, j)
-        d = min_image(P.x[b] - P.x[a], L, periodic)
-        r = wp.length(d)
-        if r < p.r_cut and r > wp.float64(0.0):
-            st = int(C.state[q])
-            bonded = int(0)
-            if (st & OPEN) != 0 and (st & BONDED) != 0 and (st & NEW_BOND) == 0:
-                bonded = 1
-            if bonded == 0:
-                if p.bonding != 0 and r - (P.radius[a] + P.radius[b]) < p.bond_gap:
-                    if claim_slot(C, i, q, status) >= 0:
-                        C.state[q] = wp.int8(st | OPEN | BONDED | NEW_BOND)
+        if (int(C.state[q]) & NEW_BOND) != 0:
+            claim_slot(C, i, q, status)
+        else:
+            v = f_pair[q]
+            if v[0] != wp.float64(0.0) or v[1] != wp.float64(0.0) or v[2] != wp.float64(0.0):  # 0: no force
+                if i == wp.min(i, partner(C, q, i)):
+                    fi = fi - v
                 else:
-                    F = dlvo_force(r, p)
-                    n = d / r  # from a towards b
-                    if i == a:
-                        fi = fi - n * F
-                    else:
-                        fi = fi + n * F
+                    fi = fi + v
     P.f[i] = P.f[i] + fi
 
 

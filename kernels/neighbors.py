@@ -7,7 +7,12 @@ kernels.tables.Candidates): a rebuild counts the candidates of every row, testin
 once (`count_candidates`: half the cell search), scans the counts into row starts
 (kernels/scan.py) and fills each row in id order (`fill_candidates`), searching only the
 neighbour cells where the count found a partner. Both passes run the same pair test
-(`near`, symmetric to the bit), so they agree.
+(`near`, symmetric to the bit), so they agree. The count pass takes its particles in cell
+order (thread t handles particle cell_items[t]): the 32 threads of a CUDA warp then search
+the same few cells instead of 32 cells anywhere in the box (ids as a generator leaves them
+are spatially random), and on the GPU each particle's nine cell columns go to nine threads.
+Counts are integer atomics, so neither changes a row. Measured on an H100 (random bonded
+packing, ids permuted): the count pass 8.77 -> 1.97 ms at 1e6, 0.37 -> 0.03 ms at 8 000.
 """
 
 import warp as wp
@@ -170,13 +175,21 @@ def count_candidates(
     L: wp.vec3d,
     periodic: wp.vec3i,
     reach: wp.float64,
+    columns: int,
 ):
-    """Rebuild pass 1, each pair once: thread i tests the particles of the neighbour cells of
-    a higher flat index than its own and those above i in its own cell. For each candidate
-    pair (i, j): start[i] and start[j] count it (the scan makes them row starts), and bit
-    9a + 3b + c of count[i] (count[j]) marks the neighbour cell (a, b, c) of axis_cells that
-    holds the partner: the cells the fill pass must visit."""
-    i = wp.tid()
+    """Rebuild pass 1, each pair once. A particle's 3x3x3 neighbour cells form nine columns
+    (a, b) of three cells; each thread takes `columns` of them (9 / columns threads per
+    particle: 1 on the GPU, where short threads hide latency; 9 on the CPU, which runs
+    threads one by one): thread t handles particle i = cell_items[t / (9 / columns)] (cell
+    order: a warp's particles share cells and their loads). It tests the particles of the
+    cells of a higher flat index than i's own cell, and those above i in its own cell. For
+    each candidate pair (i, j): start[i] and start[j] count it (the scan makes them row
+    starts), and bit 9a + 3b + c of count[i] (count[j]) marks the neighbour cell (a, b, c)
+    of axis_cells that holds the partner: the cells the fill pass must visit. Integer
+    atomics only: the counts do not depend on the split or on thread order."""
+    t = wp.tid()
+    per = 9 // columns
+    i = cell_items[t // per]
     xi = P.x[i]
     ri = P.radius[i]
     ci = cell_of(xi, inv_cell, dims, periodic)
@@ -186,25 +199,28 @@ def count_candidates(
     zs = axis_cells(ci[2], dims[2], periodic[2])
     n = int(0)
     mask = int(0)
-    for a in range(3):
-        for b in range(3):
-            for c in range(3):
-                if xs[a] >= 0 and ys[b] >= 0 and zs[c] >= 0:
-                    fc = flat_cell(wp.vec3i(xs[a], ys[b], zs[c]), dims)
-                    if fc >= own:
-                        for s in range(cell_start(cell_end, fc), cell_end[fc]):
-                            j = cell_items[s]
-                            if fc > own or j > i:
-                                if near(P, xi, ri, j, L, periodic, reach):
-                                    n += 1
-                                    mask = mask | (1 << (9 * a + 3 * b + c))
-                                    ma = mirrored(a, dims[0], periodic[0])
-                                    mb = mirrored(b, dims[1], periodic[1])
-                                    mc = mirrored(c, dims[2], periodic[2])
-                                    wp.atomic_add(N.start, j, 1)
-                                    wp.atomic_or(N.count, j, 1 << (9 * ma + 3 * mb + mc))
-    wp.atomic_add(N.start, i, n)
-    wp.atomic_or(N.count, i, mask)
+    first = (t % per) * columns
+    for col in range(first, first + columns):
+        a = col // 3
+        b = col % 3
+        for c in range(3):
+            if xs[a] >= 0 and ys[b] >= 0 and zs[c] >= 0:
+                fc = flat_cell(wp.vec3i(xs[a], ys[b], zs[c]), dims)
+                if fc >= own:
+                    for s in range(cell_start(cell_end, fc), cell_end[fc]):
+                        j = cell_items[s]
+                        if fc > own or j > i:
+                            if near(P, xi, ri, j, L, periodic, reach):
+                                n += 1
+                                mask = mask | (1 << (9 * a + 3 * b + c))
+                                ma = mirrored(a, dims[0], periodic[0])
+                                mb = mirrored(b, dims[1], periodic[1])
+                                mc = mirrored(c, dims[2], periodic[2])
+                                wp.atomic_add(N.start, j, 1)
+                                wp.atomic_or(N.count, j, 1 << (9 * ma + 3 * mb + mc))
+    if n > 0:
+        wp.atomic_add(N.start, i, n)
+        wp.atomic_or(N.count, i, mask)
 
 
 @wp.kernel
@@ -224,7 +240,10 @@ def fill_candidates(
     (insertion sort), from the cells marked in count[i]; count[i] <- the row's length (the
     fullest row goes to status[MAX_CANDIDATES]). The entries in use go to
     status[CANDIDATE_ENTRIES]; when they do not fit in N.items, every row is left empty and
-    status[CANDIDATE_OVERFLOW] = the entries needed (no truncated row)."""
+    status[CANDIDATE_OVERFLOW] = the entries needed (no truncated row). Threads run in id
+    order: each writes its own row, and rows lie in id order (in cell order, as the count
+    pass runs, the scattered row writes cost more than the shared reads save: 3.24 vs 2.40
+    ms at 1e6 on an H100)."""
     i = wp.tid()
     total = N.start[N.count.shape[0]]
     mask = N.count[i]

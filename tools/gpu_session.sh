@@ -7,6 +7,10 @@
 #   fma drift big ch8gen ch8table: fuse_fp cost (.devfma = this tree with FMA contraction on),
 #   CPU-GPU drift, the 2e7 row, ch8 structures (JOBS=...) into /root/ch8, the ch8 table on them
 #   locality: a 1e6-particle BD run with and without the in-run re-sort (issue 16, ~200 s)
+#   rebuild: dem_step at 8 000 and 1e6 with each rebuild kernel timed; vem, bd15: the thesis-scale
+#   protocol times of issue 16 (VEM N_S = 8000, N_V = 4000 --quick; BD 15 mV thesis recipe);
+#   rebuild-prev: the same with the tree in .devprev (before a change); pprof: kernels per protocol
+#   step (benchmarks/protocol_profile.py); etests: the engine's CUDA tests of the rebuild
 # Every step writes its result under $OUT as it finishes.
 set -u
 OUT=${OUT:-out}; mkdir -p "$OUT"
@@ -37,6 +41,20 @@ for step in "$@"; do
                --windows 10 --json "$OUT/locality.json" 2>&1 | quiet > "$OUT/locality.log" ;;
     big)     timeout ${T_BIG:-280} python3 benchmarks/engine_compare.py --device cuda --sizes 20000000 --steps 200 \
                --no-profile --timeout 270 --json "$OUT/compare_2e7.json" 2>&1 | quiet > "$OUT/compare_2e7.log" ;;
+    rebuild) timeout ${T_REBUILD:-150} python3 benchmarks/dem_step.py --device cuda --sizes ${RSIZES:-8000 1000000} \
+               --steps ${RSTEPS:-1000} --json "$OUT/rebuild.json" 2>&1 | quiet > "$OUT/rebuild.log" ;;
+    rebuild-prev) (cd benchmarks && PYTHONPATH=$PWD/../.devprev:/tmp/site python3 -c "import warpgel; print(warpgel.__file__)") > "$OUT/rebuild_prev.log"
+             PYTHONPATH=$PWD/.devprev:/tmp/site timeout ${T_REBUILD:-150} python3 benchmarks/dem_step.py --device cuda \
+               --sizes ${RSIZES:-8000 1000000} --steps 300 --json "$OUT/rebuild_prev.json" 2>&1 | quiet >> "$OUT/rebuild_prev.log" ;;
+    pprof)   timeout ${T_PPROF:-150} python3 benchmarks/protocol_profile.py --device cuda --json "$OUT/pprof.json" 2>&1 \
+               | quiet > "$OUT/pprof.log" ;;
+    etests)  timeout ${T_ETESTS:-120} python3 -m pytest -q -m cuda -p no:cacheprovider -rs tests/engine/test_scan.py \
+               tests/engine/test_candidates.py tests/engine/test_cuda_determinism.py tests/engine/test_neighbors.py 2>&1 \
+               | tail -15 > "$OUT/etests.log" ;;
+    vem)     timeout ${T_VEM:-120} python3 studies/vem_thesis.py --device cuda --quick --n 0.5 \
+               --json "$OUT/vem05.json" 2>&1 | quiet | tail -20 > "$OUT/vem05.log" ;;
+    bd15)    timeout ${T_BD:-230} python3 studies/bd_thesis.py --device cuda --preset thesis --psi0 15 --time-cap 0.5 \
+               --wall-cap 200 --no-progress --json "$OUT/bd15.json" 2>&1 | quiet | tail -16 > "$OUT/bd15.log" ;;
     ch8gen)  mkdir -p /root/ch8 /root/ch8ck   # a carried .devdata/ch8{,ck} (an earlier session's tar) goes on
              for d in ch8 ch8ck; do [ -d .devdata/$d ] && cp -rn .devdata/$d/. /root/$d/; done
              printf "%s\n" ${JOBS:?} | timeout ${T_GEN:-300} xargs -P ${P:-11} -I{} sh -c \

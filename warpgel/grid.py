@@ -106,7 +106,7 @@ class CellList:
         device: str,
         max_pair_distance: float | None = None,
     ):
-        from warpgel.kernels.scan import n_blocks
+        from warpgel.kernels.scan import scratch_size
 
         L = box.L
         dims = cell_dims(box, cutoff, max_pair_distance, max(n, 27))
@@ -121,7 +121,7 @@ class CellList:
         self.cell_end = wp.zeros(self.n_cells + 1, dtype=wp.int32, device=device)
         # (N + 1,): after the candidate build the engine's pair-table update uses it as scratch
         self.cell_items = wp.full(int(n) + 1, -1, dtype=wp.int32, device=device)
-        self.block_sums = wp.zeros(n_blocks(self.n_cells), dtype=wp.int32, device=device)
+        self.block_sums = wp.zeros(scratch_size(self.n_cells), dtype=wp.int32, device=device)
         self.total = wp.zeros(1, dtype=wp.int32, device=device)
 
     def build(self, x: wp.array, status: wp.array) -> None:

@@ -42,12 +42,14 @@ def _brute_candidates(s, reach):
         ((4.3, 5.5, 9.0), (True, True, True)),  # 1 and 2 cells along x and y
     ],
 )
-def test_rows_are_compact_id_sorted_and_complete(rng, edges, periodic):
+@pytest.mark.parametrize("columns", [1, 3, 9])  # neighbour-cell columns per count thread (GPU: 1)
+def test_rows_are_compact_id_sorted_and_complete(rng, edges, periodic, columns):
     L = np.array(edges) * R
     x = rng.uniform(0.01, 0.99, (60, 3)) * L
     r = rng.uniform(0.4, 0.9, 60) * R
     s = wg.Structure(x, r, wg.Box(L, periodic))
     sim = Simulation(s, ContactModel(), device="cpu", dt=1e-30, safety=1.0, skin=0.3 * R)
+    sim.neighbors.count_columns = columns
     sim.step()
     nl = sim.neighbors
     count, start = nl.count.numpy(), nl.start.numpy()

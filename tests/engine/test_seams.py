@@ -126,6 +126,34 @@ def test_coordination_device_and_host_paths_agree():
         sim.coordination_numbers(method="kdtree")
 
 
+def test_coordination_device_path_beyond_the_reach_rebuilds_first_and_agrees_with_host():
+    """No reach (void expansion): 2 eps r_max <= skin is counted on the device right after a
+    rebuild, which the call makes. A lattice of gaps 0.25 R (> skin 0.2 R: no candidates)
+    whose z-neighbours approach to gaps of 0.09 R without a rebuild (every particle moves
+    0.08 R < skin / 2): the count equals the host path's, the run goes on bit-identically."""
+    side, a0 = 6, 2.25 * R
+    g = (np.arange(side) + 0.5) * a0
+    x = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)  # z fastest
+    s = wg.Structure(x, R, wg.Box.cube(side * a0))
+    a, b = (Simulation(s, ContactModel(damping=0.0), device="cpu") for _ in range(2))
+    v = np.zeros((s.n, 3))
+    steps = 40
+    for sim in (a, b):
+        sim.run(1)
+        v[:, 2] = np.where(np.arange(s.n) % 2 == 0, 1.0, -1.0) * 0.08 * R / (steps * sim.dt)
+        sim.velocities = v
+        sim.run(steps)
+    assert a.diagnostics.rebuilds == 1 and a.reach == 0.0 and a.skin == pytest.approx(0.2 * R)
+    host = a.coordination_numbers(0.05, None, method="host")  # gap 0.09 R < 2 eps R = 0.1 R
+    assert host.tolist() == [1.0] * s.n
+    for eps in (0.0, 0.05, 0.1):
+        dev = a.coordination_numbers(eps, None, method="device")
+        np.testing.assert_array_equal(dev, a.coordination_numbers(eps, None, method="host"))
+    a.run(steps)
+    b.run(steps)
+    np.testing.assert_array_equal(a.positions, b.positions)
+
+
 def test_observe_uses_buffers_owned_by_the_simulation():
     from warpgel.kernels import relax as kr
 

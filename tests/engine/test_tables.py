@@ -185,3 +185,18 @@ def test_checkpoint_status_of_older_versions_loads(size):
     d["status"] = np.zeros(ks.SIZE + 1, dtype=np.int32)
     with pytest.raises(InputError, match="status"):
         other.load_state(d)
+
+
+def test_in_run_growth_of_the_totals_leaves_room_from_the_second_growth_on():
+    """The pair table / candidate entries passing 85 % during a run: the first growth as at
+    a host rebuild (fill ~83 %: a settled packing keeps its memory), later ones to fill 2/3
+    (a system that keeps gaining contacts regrows every ~30 %, not every ~2 %)."""
+    from warpgel.engine.status import TOTAL_GROW_AT, grown_total, regrown_total
+
+    used = 100_000
+    assert regrown_total(used, 0) == grown_total(used)
+    assert 0.8 < used / regrown_total(used, 0) < TOTAL_GROW_AT
+    for earlier in (1, 5):
+        later = regrown_total(used, earlier)
+        assert used / later < 0.67
+        assert TOTAL_GROW_AT * later / used > 1.25  # the next growth after >= 25 % more entries

@@ -50,7 +50,7 @@ class ContactTable:
     """Pair table and slot rows of N particles (`slots` per row) on one device."""
 
     def __init__(self, n: int, slots: int, device: str, pairs: int | None = None):
-        from ..kernels.scan import n_blocks
+        from ..kernels.scan import scratch_size
 
         self.n = int(n)
         self.device = device
@@ -62,12 +62,14 @@ class ContactTable:
         self.pair_fs = wp.zeros(size, dtype=wp.vec3d, device=device)
         self.pair_state = wp.zeros(size, dtype=wp.int8, device=device)
         self.touched = wp.zeros(n, dtype=wp.int8, device=device)
-        # rebuild scratch: block sums, totals (need, free); the per-particle counts / prefix sums
-        # use the cell list's id array, free once the candidate rows are built (`update`)
-        self.block_n = wp.zeros(n_blocks(n), dtype=wp.int32, device=device)
-        self.block_p = wp.zeros(n_blocks(size), dtype=wp.int32, device=device)
+        # rebuild scratch: scan levels, free entries per block of the pair table, totals (need,
+        # free); the per-particle counts / prefix sums use the cell list's id array, free once
+        # the candidate rows are built (`update`)
+        self.block_n = wp.zeros(scratch_size(n), dtype=wp.int32, device=device)
+        self._pair_scratch(size)
         self.totals = wp.zeros(2, dtype=wp.int32, device=device)
         self.on_change = lambda: None  # called when the arrays are replaced (growth)
+        self.regrowths = 0  # growths at the per-chunk check (status.regrown_total)
 
     @property
     def slots(self) -> int:
@@ -102,10 +104,16 @@ class ContactTable:
             if callable(hook):
                 hook(slots)
 
+    def _pair_scratch(self, size: int) -> None:
+        """Scan scratch for a pair table of `size` entries: free entries per block (+ total)
+        and the scan's levels."""
+        from ..kernels.scan import n_blocks, scratch_size
+
+        self.block_p = wp.zeros(n_blocks(size) + 1, dtype=wp.int32, device=self.device)
+        self.scan_p = wp.zeros(scratch_size(n_blocks(size)), dtype=wp.int32, device=self.device)
+
     def grow_pairs(self, size: int) -> None:
         """Enlarge the pair table to `size` entries (ids kept, new entries free)."""
-        from ..kernels.scan import n_blocks
-
         size = int(size)
         if size <= self.pair_capacity:
             return
@@ -113,7 +121,7 @@ class ContactTable:
         self.pair_b = extended(self.pair_b, size, -1)
         self.pair_fs = extended(self.pair_fs, size, wp.vec3d(0.0, 0.0, 0.0))
         self.pair_state = extended(self.pair_state, size, 0)
-        self.block_p = wp.zeros(n_blocks(size), dtype=wp.int32, device=self.device)
+        self._pair_scratch(size)
         self.on_change()
 
     def fit_pairs(self, status) -> bool:
@@ -143,9 +151,9 @@ class ContactTable:
         wp.launch(kp.release_pairs, p, inputs=[C], device=dev)
         wp.launch(kp.mark_open, n, inputs=[N, C, offsets], device=dev)
         scan.exclusive_scan(offsets, n, self.block_n, self.totals, kp.NEED, dev)
-        nb = self.block_p.shape[0]
+        nb = self.block_p.shape[0] - 1
         wp.launch(kp.free_block_counts, nb, inputs=[C, self.block_p], device=dev)
-        wp.launch(scan.scan_sums, 1, inputs=[self.block_p, self.totals, kp.FREE], device=dev)
+        scan.exclusive_scan(self.block_p, nb, self.scan_p, self.totals, kp.FREE, dev)
         wp.launch(kp.free_block_ranks, nb, inputs=[C, self.block_p], device=dev)
         wp.launch(kp.allocate_pairs, p, inputs=[N, C, offsets, self.totals, ctx.status], device=dev)
         wp.launch(kp.convert_lower, n, inputs=[N, C, offsets], device=dev)

@@ -15,11 +15,12 @@ the rows, scans the counts into the starts (kernels/scan.py) and fills the rows
 Size of `items`: two entries per pair-table entry (`room`). Every candidate pair holds a
 pair-table entry after a rebuild and appears in two rows, so rows that fit the pair table
 fit `items`: the candidates share the pair table's headroom rule (1.2 x the entries in use
-+ 64, grown at 85 %; warpgel/engine/status.py) and can run out of room only where the pair
-table would. The first host rebuild sizes `items` so (`fit`; the constructor's `capacity`
-x N entries are a guess until then); after that `items` grows with the pair table at the
-per-chunk check, and to 1.2 x the entries in use + 64 should these pass 85 % of it
-(status.CANDIDATE_ENTRIES). Rows keep their content, so growth changes no result. A rebuild
++ 64, grown at 85 %, from the second growth during a run on to 1.5 x: status.regrown_total)
+and can run out of room only where the pair table would. The first host rebuild sizes
+`items` so (`fit`; the constructor's `capacity` x N entries are a guess until then); after
+that `items` grows with the pair table at the per-chunk check, and by the same rule should
+its entries in use pass 85 % of it (status.CANDIDATE_ENTRIES). Rows keep their content, so
+growth changes no result. A rebuild
 that needs more entries than `items` has leaves every row empty and sets
 status.CANDIDATE_OVERFLOW: a host rebuild then grows `items` and repeats itself, the check
 of a run raises CapacityError (never a truncated row).
@@ -49,7 +50,7 @@ class NeighborList:
     cell list is replaced (the owner drops its captured graphs and kernel structs)."""
 
     def __init__(self, box, n: int, device: str, *, skin: float, reach: float, capacity: int, status):
-        from ..kernels.scan import n_blocks
+        from ..kernels.scan import scratch_size
 
         self.box = box
         self.n = int(n)
@@ -60,7 +61,7 @@ class NeighborList:
         self.start = wp.zeros(n + 1, dtype=wp.int32, device=device)
         self.count = wp.zeros(n, dtype=wp.int32, device=device)
         self.items = wp.full(int(capacity) * self.n, -1, dtype=wp.int32, device=device)
-        self.block = wp.zeros(n_blocks(n), dtype=wp.int32, device=device)  # scan scratch
+        self.block = wp.zeros(scratch_size(n), dtype=wp.int32, device=device)  # scan scratch
         self.total = wp.zeros(1, dtype=wp.int32, device=device)  # entries of the last rebuild
         self.sized = False  # items sized by a rebuild or a request (`fit` never shrinks it then)
         self.floor = 0  # entries asked for (resize)
@@ -72,6 +73,10 @@ class NeighborList:
         self.rmax_seen = 0.0  # largest radius of the last ensure_grid [m]
         self._grid_args: tuple[float, float] | None = None
         self.on_change = lambda: None
+        self.regrowths = 0  # growths of `items` at the per-chunk check (status.regrown_total)
+        # neighbour-cell columns per thread of the count pass (kernels/neighbors.py): one
+        # on the GPU (nine short threads per particle), all nine on the CPU
+        self.count_columns = 9 if wp.get_device(device).is_cpu else 1
 
     @property
     def entries(self) -> int:
@@ -223,7 +228,9 @@ class NeighborList:
             ctx.status,
         ]
         wp.launch(nb.clear_candidates, self.n, inputs=[ctx.candidates], device=dev)
-        wp.launch(nb.count_candidates, self.n, inputs=args[:-1], device=dev)
+        columns = self.count_columns
+        threads = self.n * (9 // columns)
+        wp.launch(nb.count_candidates, threads, inputs=[*args[:-1], columns], device=dev)
         scan.exclusive_scan(self.start, self.n, self.block, self.total, 0, dev)
         wp.launch(nb.fill_candidates, self.n, inputs=args, device=dev)
         wp.launch(

@@ -161,26 +161,33 @@ def coordination_numbers(sim, eps: float = 0.01, kinds=(0,), method: str = "auto
     d_eps = (1 + eps) 2 r_S).
 
     Two paths, the same count: "device" counts among the candidate rows (one launch, no
-    transfer but the result); it needs the neighbour reach to cover the tolerance,
-    2 eps r_max <= reach (e.g. any DLVO cutoff >= 1.5 d0), because candidates are only
-    guaranteed for gaps below reach. "host" finds the pairs with warpgel.analysis
-    (find_pairs on a hash grid) and applies the same criterion. "auto" (default) takes the
-    device path when the reach covers eps, else the host path.
+    transfer but the result); it needs the rows to hold every pair within the tolerance:
+    they do at any time for 2 eps r_max <= reach (e.g. any DLVO cutoff >= 1.5 d0), and right
+    after a rebuild for 2 eps r_max <= reach + skin, so in that case the device path
+    rebuilds first (a rebuild changes no result: rows are id-sorted). "host" finds the
+    pairs with warpgel.analysis (find_pairs on a hash grid) and applies the same criterion.
+    "auto" (default) takes the device path when it can, else the host path. (Void
+    expansion counts z every growth cycle: on the GPU the host path took ~8 ms per cycle at
+    N = 12 000, a rebuild 0.7 ms.)
     """
     if method not in METHODS:
         raise InputError(f"coordination method must be one of {', '.join(METHODS)}, got {method!r}")
     eps = float(eps)
     if not (eps >= 0 and math.isfinite(eps)):
         raise InputError(f"contact tolerance eps must be finite and >= 0, got {eps}")
-    covered = 2.0 * eps * float(np.max(sim.radii)) <= sim.reach
-    if method == "device" and not covered:
+    need = 2.0 * eps * float(np.max(sim.radii))  # the largest gap within the tolerance [m]
+    covered = need <= sim.reach  # every such pair is a candidate at any time
+    fresh = need <= sim.reach + sim.skin  # ... right after a rebuild
+    if method == "device" and not fresh:
         raise InputError(
-            f"the device coordination count needs reach >= 2 eps r_max = {2 * eps * np.max(sim.radii):.4g} m "
-            f"(reach is {sim.reach:.4g} m)"
+            f"the device coordination count needs reach + skin >= 2 eps r_max = {need:.4g} m "
+            f"(reach + skin is {sim.reach + sim.skin:.4g} m)"
         )
     sel = np.ones(sim.n, dtype=bool) if kinds is None else np.isin(sim.kinds, np.asarray(kinds))
-    if method == "host" or (method == "auto" and not covered):
+    if method == "host" or (method == "auto" and not fresh):
         return _host_coordination(sim, eps, sel)
+    if not covered:
+        sim.request_rebuild()  # rows of every pair with gap < reach + skin (done on the host)
     return _device_coordination(sim, eps, kind_mask(kinds))[sel]
 
 

@@ -8,9 +8,12 @@ kernels): one device->host copy of the status array, then in this order
 2. table growth: when the fullest contact row (MAX_SLOTS) passes 75 % of its width, the
    slot rows grow to 1.5 x the fullest row + 8 (a rebuild requested); the two tables that
    hold a total over all particles, the pair table (MAX_PAIRS) and the flat array of
-   candidate entries (CANDIDATE_ENTRIES), grow to 1.2 x their entries in use + 64 when they
-   pass 85 %, and the candidate entries to two per pair-table entry at least
-   (NeighborList.room) (history and rows kept, graphs dropped; growth changes no result);
+   candidate entries (CANDIDATE_ENTRIES), grow when they pass 85 %: the first time to 1.2 x
+   their entries in use + 64, after that to 1.5 x (`regrown_total`: a system that keeps
+   gaining contacts, as void expansion does, then regrows every ~30 % rather than every
+   ~2 %; each growth replaces arrays and so drops the captured CUDA graphs), and the
+   candidate entries to two per pair-table entry at least (NeighborList.room) (history and
+   rows kept, graphs dropped; growth changes no result);
 3. counters (rebuilds, broken bonds) into sim.diagnostics.
 """
 
@@ -36,10 +39,20 @@ def grown(fullest: int) -> int:
 
 
 def grown_total(used: int) -> int:
-    """New size of the pair table or of the candidate entries for `used` entries (fill ~83 %
-    after). Tighter than the slot rows: these hold a total over all N particles, which
-    changes by a small fraction between two checks, while one row can fill up at once."""
+    """Size of the pair table or of the candidate entries for `used` entries when they are
+    sized at a host rebuild or after an overflow (fill ~83 % after). Tighter than the slot
+    rows: these hold a total over all N particles, which changes by a small fraction between
+    two checks, while one row can fill up at once."""
     return int(math.ceil(1.2 * used)) + 64
+
+
+def regrown_total(used: int, earlier: int) -> int:
+    """Size of the pair table or of the candidate entries that passed TOTAL_GROW_AT during a
+    run, having grown so `earlier` times before: the first time as grown_total (a packing
+    that settled a little past the trigger keeps its memory), after that 1.5 x + 64 (fill
+    2/3 after: a system that keeps gaining contacts, as void expansion does, would
+    otherwise regrow every ~2 %, each time dropping the captured CUDA graphs)."""
+    return grown_total(used) if earlier == 0 else int(math.ceil(1.5 * used)) + 64
 
 
 @dataclass
@@ -131,11 +144,13 @@ def check(sim) -> None:
     if s[ks.MAX_SLOTS] > GROW_AT * sim.n_slots:
         sim.grow_tables(contacts=grown(int(s[ks.MAX_SLOTS])))
     if s[ks.MAX_PAIRS] > TOTAL_GROW_AT * sim.table.pair_capacity:
-        sim.table.grow_pairs(grown_total(int(s[ks.MAX_PAIRS])))
+        sim.table.grow_pairs(regrown_total(int(s[ks.MAX_PAIRS]), sim.table.regrowths))
+        sim.table.regrowths += 1
     nl = sim.neighbors
     nl.grow(nl.room(sim.table.pair_capacity))  # candidate entries follow the pair table
     if s[ks.CANDIDATE_ENTRIES] > TOTAL_GROW_AT * nl.entries:
-        nl.grow(grown_total(int(s[ks.CANDIDATE_ENTRIES])))
+        nl.grow(regrown_total(int(s[ks.CANDIDATE_ENTRIES]), nl.regrowths))
+        nl.regrowths += 1
     d = sim.diagnostics
     d.broken_tensile = int(s[ks.BROKEN_TENSILE])
     d.broken_shear = int(s[ks.BROKEN_SHEAR])

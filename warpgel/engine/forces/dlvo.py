@@ -90,6 +90,7 @@ class DLVOForce:
         self.params = wp.array(
             [_params(model, self.r_cut, self.bond_gap, self.bonding)], dtype=kb.DLVOParams, device=self.device
         )
+        self.f_pair = None  # the pair pass's forces, one per pair-table entry (apply)
 
     def set(self, model: DLVO | None = None, *, bonding: bool | None = None) -> None:
         """Change the potential (same diameter) and/or the bonding switch between steps."""
@@ -106,10 +107,20 @@ class DLVOForce:
         return ()
 
     def apply(self, ctx) -> None:
+        """Two launches (kernels/brownian.py): the pair pass into f_pair, one vec3d per
+        pair-table entry (scratch, rewritten every step), then the per-particle gather.
+        f_pair follows the pair table's size; the table grows only at a per-chunk check,
+        which drops the captured graphs, so a new f_pair is made in the uncaptured warm-up
+        chunk that follows (warpgel/engine/graphs.py), never during a capture."""
         from ...kernels import brownian as kb
 
-        args = [*ctx.tables(), self.params, ctx.status]
-        wp.launch(kb.dlvo_forces, ctx.n, inputs=args, device=ctx.device)
+        P, N, C, L, periodic = ctx.tables()
+        size = C.pa.shape[0]
+        if self.f_pair is None or self.f_pair.shape[0] != size or self.f_pair.device != ctx.device:
+            self.f_pair = wp.empty(size, dtype=wp.vec3d, device=ctx.device)
+        args = [P, C, L, periodic, self.params, self.f_pair]
+        wp.launch(kb.dlvo_pairs, size, inputs=args, device=ctx.device)
+        wp.launch(kb.dlvo_gather, ctx.n, inputs=[P, N, C, self.f_pair, ctx.status], device=ctx.device)
 
     def forces_at(self, r) -> np.ndarray:
         """The device pair force (dlvo_force) at centre distances r [m] (tests, reports)."""

@@ -178,6 +178,10 @@ class VoidExpansion(Protocol):
         )
         sim.set_masses(self.masses(s.radii, s.kind))
         sim.dt = self.safety * sim.critical_dt()
+        # cells for the blown-up radius r_S from the start: the blow-up (radii growing to r_S)
+        # then remakes no cell list, each remake dropping the captured CUDA graphs (13 per
+        # N_V = 4000 run before); rows, hence results, do not depend on the cells
+        sim.neighbors.ensure_grid(None, sim.state.x, rmax=max(self.r_s, float(s.radii.max())))
         return sim
 
     def _grow(self, g: GrowthState) -> None:
