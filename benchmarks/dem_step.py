@@ -122,6 +122,16 @@ def profile(sim: Simulation, device: str, reps: int = 50) -> dict:
     }
 
 
+def kernel_table(timing_results, per: int) -> dict:
+    """Milliseconds per `per` (steps, rebuilds) of each kernel of CUDA kernel timer results
+    (wp.ScopedTimer(cuda_filter=wp.TIMING_KERNEL)), by kernel key, largest first."""
+    out: dict[str, float] = {}
+    for r in timing_results:
+        name = re.sub(r"_[0-9a-f]{6,}$", "", r.name.removeprefix("forward kernel "))  # kernel key
+        out[name] = out.get(name, 0.0) + r.elapsed / per
+    return dict(sorted(out.items(), key=lambda kv: -kv[1]))
+
+
 def rebuild_kernels(sim: Simulation, reps: int = 20) -> dict:
     """Milliseconds per rebuild of each kernel of a neighbour rebuild, largest first: CUDA
     kernel timers on a GPU; on the CPU, where a launch returns when its kernel is done, the
@@ -146,10 +156,7 @@ def rebuild_kernels(sim: Simulation, reps: int = 20) -> dict:
     with wp.ScopedTimer("rebuild", print=False, synchronize=True, cuda_filter=wp.TIMING_KERNEL) as t:
         for _ in range(reps):
             sim._rebuild()
-    for r in t.timing_results:
-        name = re.sub(r"_[0-9a-f]{6,}$", "", r.name.removeprefix("forward kernel "))  # kernel key
-        out[name] = out.get(name, 0.0) + r.elapsed / reps
-    return dict(sorted(out.items(), key=lambda kv: -kv[1]))
+    return kernel_table(t.timing_results, reps)
 
 
 def bench(

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import time
 
 import warp as wp
@@ -57,16 +56,14 @@ def vem_sim(device: str, ns: int, seed: int = 1, cycles: int = 3):
 
 def kernels_per_step(sim, steps: int) -> tuple[dict, int]:
     """(ms per step of each kernel, launches per step) over `steps` uncaptured steps."""
+    from dem_step import kernel_table  # this folder is on sys.path when run as a script
+
     graph = sim.use_graph
     sim.use_graph = False
     with wp.ScopedTimer("profile", print=False, synchronize=True, cuda_filter=wp.TIMING_KERNEL) as t:
         sim.run(steps)
     sim.use_graph = graph
-    out: dict[str, float] = {}
-    for r in t.timing_results:
-        name = re.sub(r"_[0-9a-f]{6,}$", "", r.name.removeprefix("forward kernel "))
-        out[name] = out.get(name, 0.0) + r.elapsed / steps
-    return dict(sorted(out.items(), key=lambda kv: -kv[1])), round(len(t.timing_results) / steps)
+    return kernel_table(t.timing_results, steps), round(len(t.timing_results) / steps)
 
 
 def profile(name: str, device: str, steps: int, n: int = 8000) -> dict:
