@@ -91,5 +91,5 @@ def test_serial_quickmin_growth_is_bit_identical():
 
     (a, sa), (b, sb) = grown(True), grown(False)
     assert sa == sb
-    assert a.coordination() > 3  # the contacts opened during the growth
     _same(a, b)
+    assert a.coordination() > 3  # the contacts opened during the growth (may rebuild a: after _same)
