@@ -46,7 +46,10 @@ def bd_sim(device: str, n: int, seed: int = 0):
 def vem_sim(device: str, ns: int, seed: int = 1, cycles: int = 3):
     from warpgel.protocols import VoidExpansion
 
-    vem = VoidExpansion(ns=ns, n=0.5, phi=0.4, kn_s=1000.0, ks_s=1e-2, r_v0=1.25e-9, seed=seed, device=device)
+    r_s = 0.25e-6  # the studies' structure radius [m]; r_V0 = 0.005 r_S as vem_thesis.py
+    vem = VoidExpansion(
+        ns=ns, n=0.5, phi=0.4, kn_s=1000.0, ks_s=1e-2, r_v0=0.005 * r_s, seed=seed, device=device
+    )
     g = vem.setup()
     vem.prepare(g)
     for _ in range(cycles):
@@ -104,6 +107,10 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=8000, help="N (BD) or N_S (VEM); the thesis: 8000")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
+    if args.steps is not None and args.steps < 1:
+        ap.error(f"--steps must be >= 1, got {args.steps}")
+    if args.n < 2:
+        ap.error(f"--n must be >= 2, got {args.n}")
     dev = wdev.resolve(args.device)
     steps = args.steps or (20_000 if wp.get_device(dev).is_cuda else 256)
     rows = []

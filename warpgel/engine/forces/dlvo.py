@@ -116,7 +116,7 @@ class DLVOForce:
 
         P, N, C, L, periodic = ctx.tables()
         size = C.pa.shape[0]
-        if self.f_pair is None or self.f_pair.shape[0] != size or self.f_pair.device != ctx.device:
+        if self.f_pair is None or self.f_pair.shape[0] != size:
             self.f_pair = wp.empty(size, dtype=wp.vec3d, device=ctx.device)
         args = [P, C, L, periodic, self.params, self.f_pair]
         wp.launch(kb.dlvo_pairs, size, inputs=args, device=ctx.device)
