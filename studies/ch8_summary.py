@@ -86,12 +86,18 @@ def markdown(gr: dict, thesis82: dict, thesis83: dict, header: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def bd_ends(rows: list[dict]) -> list[dict]:
+    """The BD runs of the most homogeneous (lowest Psi0, HO) and most heterogeneous (HE) structure."""
+    bd = [r for r in rows if r["family"] == "bd"]
+    ends = {min(r["value"] for r in bd), max(r["value"] for r in bd)} if bd else set()
+    return [r for r in bd if r["value"] in ends]
+
+
 def calibration(rows: list[dict]) -> dict:
     """Fig. 8.4: G'p(kn) per BD end structure, linear fits, and the HE/HO ratio per kn."""
     by = defaultdict(list)
-    for r in rows:
-        if r["family"] == "bd":
-            by[(r["value"], r["kn"])].append(r["G_prime_plateau"])
+    for r in bd_ends(rows):
+        by[(r["value"], r["kn"])].append(r["G_prime_plateau"])
     psis = sorted({p for p, _ in by})
     if len(psis) < 2:
         return {}
@@ -145,7 +151,7 @@ def figures(rows: list[dict], out: Path) -> dict:
         made["fig_8_6"] = str(style.save(fig, out / "fig_8_6.png"))
     except InputError as e:
         made["fig_8_6"] = f"not drawn: {e}"
-    cal = [r["shear_file"] for r in rows if r["family"] == "bd"]
+    cal = [r["shear_file"] for r in bd_ends(rows)]
     try:
         made["fig_8_4"] = str(style.save(fig_mechanics.gp_vs_kn(cal), out / "fig_8_4.png"))
     except InputError as e:

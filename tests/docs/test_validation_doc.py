@@ -39,8 +39,9 @@ def _tables(text: str) -> list[tuple[list[str], list[list[str]]]]:
 def test_every_row_has_its_tables_columns_and_no_empty_cell():
     tables = _tables(DOC.read_text())
     assert len(tables) >= 8
-    seven = [h for h, _ in tables if h == COLUMNS]
-    assert len(seven) >= len(tables) - 1  # all but the Table 8.2 / 8.3 layout use the seven columns
+    other = [h for h, _ in tables if h != COLUMNS]
+    assert len(other) == 2 and other[0] == other[1]  # Tables 8.2 / 8.3 at N = 8000 and 1000 share a layout
+    assert other[0][:3] == ["structure", "a thesis", "a ours"] and "predicted or tuned" in other[0]
     for header, rows in tables:
         assert rows, header
         for row in rows:
