@@ -11,11 +11,13 @@ formulas as warpgel/dlvo.py:
 
 Each pair once: `dlvo_pairs` (a thread per pair-table entry) evaluates the force of every
 unbonded candidate pair within the cut-off from canonical (min id, max id) arithmetic into
-f_pair; `dlvo_gather` (a thread per particle) adds them in candidate-row order. The sum and
-its order are those of a per-particle loop that evaluates each pair from both sides, so the
-two forms agree to the bit; the pair pass halves the evaluations and gives the GPU a thread
-per pair (at N = 8 000 a thread per particle walking ~14 candidates was latency-bound:
-38.9 us of a 57.7 us BD step on an H100).
+f_pair, stored as the force on the pair's first particle C.pa (so the gather reads one index,
+not two, to know its sign); `dlvo_gather` (a thread per particle) adds them in candidate-row
+order. The sum and its order are those of a per-particle loop that evaluates each pair from
+both sides, so the two forms agree to the bit; the pair pass halves the evaluations and
+gives the GPU a thread per pair (at N = 8 000 a thread per particle walking ~14 candidates
+was latency-bound: 38.9 us of a 57.7 us BD step on an H100). The gather issues its three
+loads of an entry (state, force, first particle) together, before it branches on them.
 
 Bonding: an unbonded pair whose surface gap falls below `bond_gap` has reached the primary
 minimum and becomes an engine contact bond: its pair thread writes the pair state (OPEN |
@@ -93,9 +95,10 @@ def dlvo_pairs(
     f_pair: wp.array(dtype=wp.vec3d),
 ):
     """DLVO pass 1, one thread per pair-table entry p (each pair once): f_pair[p] <- the DLVO
-    force on the higher particle b from the lower a (zero unless p is an unbonded candidate
-    pair within the cut-off); a pair reaching the primary minimum becomes a bond here
-    (OPEN | BONDED | NEW_BOND, written by this one thread), its slots are claimed in pass 2."""
+    force on C.pa[p] from its partner (zero unless p is an unbonded candidate pair within the
+    cut-off), evaluated from the lower id a to the higher b; a pair reaching the primary
+    minimum becomes a bond here (OPEN | BONDED | NEW_BOND, written by this one thread), its
+    slots are claimed in pass 2."""
     q = wp.tid()
     zero = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(0.0))
     f_pair[q] = zero
@@ -117,7 +120,10 @@ def dlvo_pairs(
         else:
             F = dlvo_force(r, p)
             n = d / r  # from a towards b
-            f_pair[q] = n * F
+            v = n * F  # the force on b
+            if C.pa[q] == a:
+                v = -v  # exact: the gather's a - v is a + (-v) to the bit
+            f_pair[q] = v
 
 
 @wp.kernel
@@ -138,15 +144,16 @@ def dlvo_gather(
         q = candidate(N, i, k)
         if q < 0:
             continue
-        if (int(C.state[q]) & NEW_BOND) != 0:
+        st = int(C.state[q])  # the entry's three loads, issued before any branch on them
+        v = f_pair[q]
+        first = C.pa[q]
+        if (st & NEW_BOND) != 0:
             claim_slot(C, i, q, status)
-        else:
-            v = f_pair[q]
-            if v[0] != wp.float64(0.0) or v[1] != wp.float64(0.0) or v[2] != wp.float64(0.0):  # 0: no force
-                if i == wp.min(i, partner(C, q, i)):
-                    fi = fi - v
-                else:
-                    fi = fi + v
+        elif v[0] != wp.float64(0.0) or v[1] != wp.float64(0.0) or v[2] != wp.float64(0.0):  # 0: no force
+            if i == first:
+                fi = fi + v
+            else:
+                fi = fi - v
     P.f[i] = P.f[i] + fi
 
 

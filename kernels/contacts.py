@@ -239,8 +239,11 @@ def gather_particle(
     for s in range(C.fill[i]):
         p = C.slot[i, s]
         if p >= 0:
-            if has(C.state[p], OPEN):
-                q = contact_load(P, i, xi, ri, kni, partner(C, p, i), C.fs[p], L, periodic)
+            st = C.state[p]  # the pair's loads issued together, before the branch on its state
+            j = partner(C, p, i)
+            fs = C.fs[p]
+            if has(st, OPEN):
+                q = contact_load(P, i, xi, ri, kni, j, fs, L, periodic)
                 fi = fi + q.f
                 ti = ti + q.t
                 fill = s + 1

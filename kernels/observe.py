@@ -1,9 +1,9 @@
 """Observables from the stored state (no history update): energies, contact export, gaps,
-coordination counts. Gather form: thread i writes only entries of particle i."""
+coordination and shell counts. Gather form: thread i writes only entries of particle i."""
 
 import warp as wp
 
-from .contacts import BONDED, has, kind_selected, partner, series
+from .contacts import BONDED, has, is_bonded, kind_selected, partner, series
 from .space import min_image
 from .tables import Candidates, ContactRows, Particles, candidate, inv_inertia_of, inv_mass_of, kn_of, ks_of
 
@@ -135,4 +135,34 @@ def contact_counts(
                 r = wp.length(min_image(P.x[b] - P.x[a], L, periodic))
                 if r < factor * (P.radius[a] + P.radius[b]):
                     c += 1
+    out[i] = c
+
+
+@wp.kernel
+def unbonded_in_shell(
+    P: Particles,
+    N: Candidates,
+    C: ContactRows,
+    L: wp.vec3d,
+    periodic: wp.vec3i,
+    r_lo: wp.float64,
+    r_hi: wp.float64,
+    out: wp.array(dtype=wp.int32),
+):
+    """Number of candidates j > i of i (each pair once), not bonded to it, with centre
+    distance r_lo < r <= r_hi [m] (the secondary-minimum population of a BD check).
+
+    The full count when the candidate rows hold every pair within r_hi, i.e. for
+    r_hi <= 2 r_min + reach (warpgel.engine.observables.unbonded_in_shell)."""
+    i = wp.tid()
+    c = int(0)
+    for k in range(N.count[i]):
+        p = candidate(N, i, k)
+        if p < 0:
+            continue
+        j = partner(C, p, i)
+        if j > i and not is_bonded(C, p):
+            r = wp.length(min_image(P.x[j] - P.x[i], L, periodic))
+            if r > r_lo and r <= r_hi:
+                c += 1
     out[i] = c

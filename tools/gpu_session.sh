@@ -10,7 +10,8 @@
 #   rebuild: dem_step at 8 000 and 1e6 with each rebuild kernel timed; vem, bd15: the thesis-scale
 #   protocol times of issue 16 (VEM N_S = 8000, N_V = 4000 --quick; BD 15 mV thesis recipe);
 #   rebuild-prev: the same with the tree in .devprev (before a change); pprof: kernels per protocol
-#   step (benchmarks/protocol_profile.py); etests: the engine's CUDA tests of the rebuild
+#   step (benchmarks/protocol_profile.py), pprof-prev the same with .devprev; bdprof, vemprof: the
+#   bd15 and vem runs under cProfile (host time by function); etests: the engine's CUDA tests of the rebuild
 # Every step writes its result under $OUT as it finishes.
 set -u
 OUT=${OUT:-out}; mkdir -p "$OUT"
@@ -48,6 +49,16 @@ for step in "$@"; do
                --sizes ${RSIZES:-8000 1000000} --steps 300 --json "$OUT/rebuild_prev.json" 2>&1 | quiet >> "$OUT/rebuild_prev.log" ;;
     pprof)   timeout ${T_PPROF:-150} python3 benchmarks/protocol_profile.py --device cuda --json "$OUT/pprof.json" 2>&1 \
                | quiet > "$OUT/pprof.log" ;;
+    pprof-prev) PYTHONPATH=$PWD/.devprev:/tmp/site timeout ${T_PPROF:-150} python3 benchmarks/protocol_profile.py --device cuda \
+               --json "$OUT/pprof_prev.json" 2>&1 | quiet > "$OUT/pprof_prev.log" ;;
+    bdprof)  timeout ${T_BD:-230} python3 -m cProfile -o "$OUT/bd15.prof" studies/bd_thesis.py --device cuda --preset thesis \
+               --psi0 15 --time-cap 0.5 --wall-cap 200 --no-progress 2>&1 | quiet | tail -4 > "$OUT/bdprof.log"
+             python3 -c "import pstats,sys; pstats.Stats(sys.argv[1]).sort_stats('tottime').print_stats(40)" "$OUT/bd15.prof" \
+               > "$OUT/bdprof_top.txt" 2>&1 ;;
+    vemprof) timeout ${T_VEM:-120} python3 -m cProfile -o "$OUT/vem05.prof" studies/vem_thesis.py --device cuda --quick --n 0.5 \
+               2>&1 | quiet | tail -4 > "$OUT/vemprof.log"
+             python3 -c "import pstats,sys; pstats.Stats(sys.argv[1]).sort_stats('tottime').print_stats(40)" "$OUT/vem05.prof" \
+               > "$OUT/vemprof_top.txt" 2>&1 ;;
     etests)  timeout ${T_ETESTS:-120} python3 -m pytest -q -m cuda -p no:cacheprovider -rs tests/engine/test_scan.py \
                tests/engine/test_candidates.py tests/engine/test_cuda_determinism.py tests/engine/test_neighbors.py 2>&1 \
                | tail -15 > "$OUT/etests.log" ;;

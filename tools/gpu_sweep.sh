@@ -6,7 +6,7 @@
 #   on the GPU:  run(command="bash tools/gpu_sweep.sh install bench", carry=[".whl"])
 #                then, while the machine is warm, the same command until it prints
 #                "result tables identical" (each call stops after BUDGET s and resumes)
-# Steps: wheels | install | bench (KS="1 2 4 8", BUDGET=540, SETS="--set ...", COMPARE=one_gpu.json) | small (a
+# Steps: wheels | install | mps | mps-stop | bench (KS="1 2 4 8", BUDGET=540, SETS="--set ...", COMPARE=one_gpu.json) | small (a
 # few-minute check at N_S = 1000). Results under $OUT: sweep.json, sweep.log, gpu.txt, nvidia_smi.csv.
 # Several cards (issue 18): the same steps on an nvidia-h100-x2/x4 machine; every visible card gets K
 # workers; COMPARE= the single-GPU sweep.json (carried back in) checks that the tables are identical.
@@ -32,6 +32,12 @@ for step in "$@"; do
                --resume --out /root/sweep_bench --json "$OUT/sweep.json" ${SETS:-} ${COMPARE:+--compare $COMPARE} 2>&1 \
                | grep -v '^Warp\|^Module\|CUDA warning' | tee -a "$OUT/sweep.log"
              kill $mon 2>/dev/null ;;
+    mps)     # CUDA MPS lets the K processes of a card run kernels at the same time (without it they take
+             # turns: 11 shear runs side by side gave 0.92x one run's throughput, docs/benchmarks.md)
+             if command -v nvidia-cuda-mps-control >/dev/null; then
+               nvidia-cuda-mps-control -d && echo "MPS started" | tee "$OUT/mps.txt"
+             else echo "no nvidia-cuda-mps-control on this machine" | tee "$OUT/mps.txt"; fi ;;
+    mps-stop) echo quit | nvidia-cuda-mps-control 2>/dev/null; echo "MPS stopped" >> "$OUT/mps.txt" ;;
     small)   timeout 300 python3 benchmarks/sweep_throughput.py --runs-per-gpu 1 2 --out /root/sweep_small \
                --set vem.ns=1000 --set seed=1 --json "$OUT/sweep_small.json" 2>&1 | grep -v '^Warp\|^Module' | tail -8 ;;
     *)       echo "unknown step $step"; exit 2 ;;

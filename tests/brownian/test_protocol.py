@@ -162,6 +162,38 @@ def test_secondary_fraction_counts_unbonded_pairs_in_the_well():
         BrownianCoagulation(min_time=-1.0).plan()
 
 
+def test_device_shell_count_equals_the_host_search():
+    """sim.unbonded_in_shell (candidate rows, on the device) counts the pairs that the host
+    search (cKDTree) finds, in a moving random suspension with bonds; None beyond the rows."""
+    import warpgel as wg
+    from warpgel import placement
+    from warpgel.protocols.coagulation.observe import host_unbonded_in_shell
+
+    from .helpers import bd_system
+
+    m = wg.DLVO(surface_potential=15e-3)
+    s = placement.random_suspension(400, 0.3, D0, 3)
+    sim, _, _ = bd_system(s.positions, s.box.L[0], m, bonding=False)
+    sim.run(300)  # rows from the last rebuild, particles moved since
+    x = sim.positions
+    near = [
+        (i, j)
+        for i in range(0, 400, 7)
+        for j in range(i + 1, 400)
+        if np.linalg.norm(sim.box.minimum_image(x[j] - x[i])) < 1.2 * D0
+    ]
+    sim.bond_pairs(near[::2])
+    bonds = sim.bonds()
+    assert len(bonds) > 20
+    reach = sim.reach
+    for lo, hi in [(0.0, 1.05 * D0), (1.01 * D0, 1.2 * D0), (D0, D0 + reach)]:
+        n_dev = sim.unbonded_in_shell(lo, hi)
+        assert n_dev == host_unbonded_in_shell(sim, bonds, lo, hi) and n_dev > 0
+    assert sim.unbonded_in_shell(D0, D0 + 1.01 * reach) is None  # not every such pair is a candidate
+    with pytest.raises(InputError):
+        sim.unbonded_in_shell(1.2 * D0, D0)
+
+
 def test_checkpoint_resume_is_bit_identical(tmp_path):
     ck = tmp_path / "ck.h5"
     kw = dict(FAST, max_time=1.2e-3, check_interval=2e-4)

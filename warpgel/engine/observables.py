@@ -220,6 +220,26 @@ def _host_coordination(sim, eps: float, sel: np.ndarray) -> np.ndarray:
     return z
 
 
+def unbonded_in_shell(sim, r_lo: float, r_hi: float) -> int | None:
+    """Number of unbonded pairs with centre distance r_lo < r <= r_hi [m], counted on the
+    device among the candidate rows (one launch, the per-particle counts copied back); None
+    when the rows need not hold every such pair (r_hi > 2 r_min + reach): the caller then
+    searches on the host."""
+    from ..kernels import observe as ko
+
+    r_lo, r_hi = float(r_lo), float(r_hi)
+    if not (0 <= r_lo <= r_hi and math.isfinite(r_hi)):
+        raise InputError(f"shell radii must satisfy 0 <= r_lo <= r_hi < inf, got {r_lo}, {r_hi}")
+    if sim.n < 2 or r_hi > 2.0 * float(np.min(sim.radii)) + sim.reach:
+        return None
+    sim.update_neighbors()  # candidates pending (e.g. before the first step)
+    ctx = sim.ctx
+    out = _zeros(sim, sim.n, wp.int32)
+    args = [ctx.particles, ctx.candidates, ctx.contacts, ctx.L, ctx.periodic, r_lo, r_hi, out]
+    wp.launch(ko.unbonded_in_shell, sim.n, inputs=args, device=sim.device)
+    return int(_host(sim, out).sum())
+
+
 def coordination(sim, eps: float = 0.01, kinds=(0,)) -> float:
     """Mean coordination number of the particles of the given kinds (0 if there are none)."""
     z = coordination_numbers(sim, eps, kinds)
@@ -325,6 +345,11 @@ class Observables:
     def bond_gaps(self) -> np.ndarray:
         """Surface gaps [m] of all bonds (each once; negative = interpenetration)."""
         return bond_gaps(self)
+
+    def unbonded_in_shell(self, r_lo: float, r_hi: float) -> int | None:
+        """Unbonded pairs with r_lo < r <= r_hi [m], on the device (None: rows too short;
+        observables.unbonded_in_shell)."""
+        return unbonded_in_shell(self, r_lo, r_hi)
 
     def particle_stress(self) -> np.ndarray:
         """Per-particle stress tensors (N, 3, 3) [Pa], tension positive."""

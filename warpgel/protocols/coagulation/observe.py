@@ -80,24 +80,31 @@ def secondary_fraction(sim, model: DLVO, bonds: np.ndarray | None = None) -> flo
     ext = model.extrema()
     if not ext.exists or sim.n < 2:
         return 0.0
+    r_hi = ext.r_sec + (ext.r_sec - ext.r_max)
+    b = sim.bonds() if bonds is None else np.asarray(bonds)
+    n_sec = sim.unbonded_in_shell(ext.r_max, r_hi)  # on the device: the DLVO cut-off covers r_hi
+    if n_sec is None:
+        n_sec = host_unbonded_in_shell(sim, b, ext.r_max, r_hi)
+    phys = len(b) + n_sec
+    return n_sec / phys if phys else 0.0
+
+
+def host_unbonded_in_shell(sim, bonds: np.ndarray, r_lo: float, r_hi: float) -> int:
+    """The host search (cKDTree) for sim.unbonded_in_shell: unbonded pairs, r_lo < r <= r_hi."""
     from scipy.spatial import cKDTree
 
     x = sim.positions
     L = sim.box.L
-    r_hi = ext.r_sec + (ext.r_sec - ext.r_max)
     pairs = cKDTree(np.mod(x, L), boxsize=L).query_pairs(r_hi, output_type="ndarray")
-    b = sim.bonds() if bonds is None else np.asarray(bonds)
-    n_b = len(b)
     if len(pairs) == 0:
-        return 0.0
+        return 0
     dist = np.linalg.norm(sim.box.minimum_image(x[pairs[:, 1]] - x[pairs[:, 0]]), axis=1)
     n = np.int64(sim.n)
     key = np.sort(pairs, axis=1).astype(np.int64) @ np.array([n, 1], dtype=np.int64)
-    bkey = np.sort(b, axis=1).astype(np.int64) @ np.array([n, 1], dtype=np.int64) if n_b else key[:0]
+    b = np.asarray(bonds)
+    bkey = np.sort(b, axis=1).astype(np.int64) @ np.array([n, 1], dtype=np.int64) if len(b) else key[:0]
     bonded = np.isin(key, bkey)
-    n_sec = int(np.sum(~bonded & (dist > ext.r_max)))
-    phys = n_b + n_sec
-    return n_sec / phys if phys else 0.0
+    return int(np.sum(~bonded & (dist > r_lo) & (dist <= r_hi)))
 
 
 def interpenetration(gaps: np.ndarray, diameter: float) -> dict:
