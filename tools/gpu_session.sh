@@ -11,7 +11,8 @@
 #   protocol times of issue 16 (VEM N_S = 8000, N_V = 4000 --quick; BD 15 mV thesis recipe);
 #   rebuild-prev: the same with the tree in .devprev (before a change); pprof: kernels per protocol
 #   step (benchmarks/protocol_profile.py), pprof-prev the same with .devprev; bdprof, vemprof: the
-#   bd15 and vem runs under cProfile (host time by function); etests: the engine's CUDA tests of the rebuild
+#   bd15 and vem runs under cProfile (host time by function); ncu: Nsight Compute sections of the step's
+#   kernels at NSIZE (default 1e6); etests: the engine's CUDA tests of the rebuild
 # Every step writes its result under $OUT as it finishes.
 set -u
 OUT=${OUT:-out}; mkdir -p "$OUT"
@@ -59,6 +60,11 @@ for step in "$@"; do
                2>&1 | quiet | tail -4 > "$OUT/vemprof.log"
              python3 -c "import pstats,sys; pstats.Stats(sys.argv[1]).sort_stats('tottime').print_stats(40)" "$OUT/vem05.prof" \
                > "$OUT/vemprof_top.txt" 2>&1 ;;
+    ncu)     # hardware counters of the step's kernels (Nsight Compute; HOPPER.md: leave the clocks alone)
+             timeout ${T_NCU:-240} ncu --clock-control none --kernel-name regex:"${NCU_KERNELS:-pair_forces|gather|integrate}" \
+               --launch-skip 30 --launch-count ${NCU_COUNT:-6} --section SpeedOfLight --section MemoryWorkloadAnalysis \
+               --section Occupancy --section LaunchStats python3 benchmarks/dem_step.py --device cuda \
+               --sizes ${NSIZE:-1000000} --steps 60 > "$OUT/ncu_${NSIZE:-1000000}.txt" 2>&1 ;;
     etests)  timeout ${T_ETESTS:-120} python3 -m pytest -q -m cuda -p no:cacheprovider -rs tests/engine/test_scan.py \
                tests/engine/test_candidates.py tests/engine/test_cuda_determinism.py tests/engine/test_neighbors.py 2>&1 \
                | tail -15 > "$OUT/etests.log" ;;
