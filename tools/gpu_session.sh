@@ -10,7 +10,8 @@
 #   rebuild: dem_step at 8 000 and 1e6 with each rebuild kernel timed; vem, bd15: the thesis-scale
 #   protocol times of issue 16 (VEM N_S = 8000, N_V = 4000 --quick; BD 15 mV thesis recipe);
 #   rebuild-prev: the same with the tree in .devprev (before a change); pprof: kernels per protocol
-#   step (benchmarks/protocol_profile.py), pprof-prev the same with .devprev; bdprof, vemprof: the
+#   step (benchmarks/protocol_profile.py), pprof-prev the same with .devprev, pprof-256 / rebuild-256
+#   the same with Warp's default 256 threads per block (WARPGEL_BLOCK_DIM); bdprof, vemprof: the
 #   bd15 and vem runs under cProfile (host time by function); ncu: Nsight Compute sections of the step's
 #   kernels at NSIZE (default 1e6); etests: the engine's CUDA tests of the rebuild
 # Every step writes its result under $OUT as it finishes.
@@ -50,6 +51,10 @@ for step in "$@"; do
                --sizes ${RSIZES:-8000 1000000} --steps 300 --json "$OUT/rebuild_prev.json" 2>&1 | quiet >> "$OUT/rebuild_prev.log" ;;
     pprof)   timeout ${T_PPROF:-150} python3 benchmarks/protocol_profile.py --device cuda --json "$OUT/pprof.json" 2>&1 \
                | quiet > "$OUT/pprof.log" ;;
+    pprof-256) WARPGEL_BLOCK_DIM=256 timeout ${T_PPROF:-150} python3 benchmarks/protocol_profile.py --device cuda \
+               --json "$OUT/pprof_256.json" 2>&1 | quiet > "$OUT/pprof_256.log" ;;
+    rebuild-256) WARPGEL_BLOCK_DIM=256 timeout ${T_REBUILD:-150} python3 benchmarks/dem_step.py --device cuda \
+               --sizes ${RSIZES:-8000 1000000} --steps ${RSTEPS:-1000} --json "$OUT/rebuild_256.json" 2>&1 | quiet > "$OUT/rebuild_256.log" ;;
     pprof-prev) PYTHONPATH=$PWD/.devprev:/tmp/site timeout ${T_PPROF:-150} python3 benchmarks/protocol_profile.py --device cuda \
                --json "$OUT/pprof_prev.json" 2>&1 | quiet > "$OUT/pprof_prev.log" ;;
     bdprof)  timeout ${T_BD:-230} python3 -m cProfile -o "$OUT/bd15.prof" studies/bd_thesis.py --device cuda --preset thesis \

@@ -318,4 +318,6 @@ def contact_forces(ctx, serial: bool = False) -> None:
         wp.launch(ks.serial_contacts, 1, inputs=args, device=ctx.device)
         return
     pair_pass(ctx)
-    wp.launch(kc.gather_contacts, ctx.n, inputs=[*ctx.tables(), ctx.status], device=ctx.device)
+    wp.launch(
+        kc.gather_contacts, ctx.n, inputs=[*ctx.tables(), ctx.status], device=ctx.device, block_dim=ctx.block
+    )

@@ -32,6 +32,7 @@ def launch_fused(kernel, ctx, x_out, *own) -> None:
         ctx.n,
         inputs=[*ctx.tables(), ctx.status, *own, float(ctx.half_skin), ctx.rebuild, x_out],
         device=ctx.device,
+        block_dim=ctx.block,
     )
 
 
@@ -52,6 +53,7 @@ def launch(kernel, ctx, *own) -> None:
             ctx.status,
         ],
         device=ctx.device,
+        block_dim=ctx.block,
     )
 
 
@@ -113,7 +115,7 @@ class Descent:
         from ..kernels import integrate as ki
 
         self.leapfrog.apply(ctx)
-        wp.launch(ki.zero_velocities, ctx.n, inputs=[ctx.particles], device=ctx.device)
+        wp.launch(ki.zero_velocities, ctx.n, inputs=[ctx.particles], device=ctx.device, block_dim=ctx.block)
 
     def launch_key(self) -> tuple:
         return ("descent", self.leapfrog.damping)

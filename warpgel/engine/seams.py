@@ -25,7 +25,9 @@ class StepContext:
         (commit_position's rebuild threshold); damping: the ContactModel's local damping
         alpha [-]; material: kernels.contacts.Material of the contact law;
     rebuild: the neighbour rebuild flag int32[1]; status: the status array
-        (kernels/status.py names its slots); device: Warp device name; n: particle count.
+        (kernels/status.py names its slots); device: Warp device name; n: particle count;
+    block: threads per block of the per-particle launches (warpgel.engine.blocks; None:
+        Warp's default).
 
     The Simulation builds a new context whenever it replaces an array (table growth), dt
     changes or a launch key changes; never keep one across runs (use `sim.ctx`).
@@ -44,6 +46,7 @@ class StepContext:
     status: Any
     device: str
     n: int
+    block: int | None = None
 
     def tables(self) -> list:
         """[particles, candidates, contacts, L, periodic]: the leading arguments of the

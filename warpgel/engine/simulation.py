@@ -16,6 +16,7 @@ from ..box import Box
 from ..errors import InputError
 from ..structure import Structure
 from . import checkpoint as _ckpt
+from .blocks import particle_block
 from .bonds import Bonds
 from .contacts import ContactTable, contact_forces, pair_pass
 from .geometry import Geometry
@@ -219,6 +220,7 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
                 status=self.status.array,
                 device=self.device,
                 n=self.n,
+                block=particle_block(self.device, self.n),
             )
         return ctx
 

@@ -69,6 +69,7 @@ class BondBending:
             ctx.n,
             inputs=[ctx.particles, ctx.contacts, self.owner, self.theta, self.k_r, float(ctx.dt)],
             device=ctx.device,
+            block_dim=ctx.block,
         )
 
     def state(self) -> dict:

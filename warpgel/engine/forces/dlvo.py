@@ -120,7 +120,13 @@ class DLVOForce:
             self.f_pair = wp.empty(size, dtype=wp.vec3d, device=ctx.device)
         args = [P, C, L, periodic, self.params, self.f_pair]
         wp.launch(kb.dlvo_pairs, size, inputs=args, device=ctx.device)
-        wp.launch(kb.dlvo_gather, ctx.n, inputs=[P, N, C, self.f_pair, ctx.status], device=ctx.device)
+        wp.launch(
+            kb.dlvo_gather,
+            ctx.n,
+            inputs=[P, N, C, self.f_pair, ctx.status],
+            device=ctx.device,
+            block_dim=ctx.block,
+        )
 
     def forces_at(self, r) -> np.ndarray:
         """The device pair force (dlvo_force) at centre distances r [m] (tests, reports)."""
