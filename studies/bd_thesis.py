@@ -166,7 +166,9 @@ def main(argv=None) -> int:
             f"(bonds/particle {r['bonds_per_particle']:.3f}; thesis {THESIS.get(psi, {}).get('z', '-')}), "
             f"barrier {r['barrier_kT']:.2f} kT, "
             f"secondary-minimum contacts {100 * r['secondary_contacts_fraction']:.1f}%, "
-            f"max interpenetration {100 * r['interpenetration_max_d0']:.2f}% d0",
+            f"max interpenetration {100 * r['interpenetration_max_d0']:.2f}% d0; "
+            f"{r['rebuilds']} rebuilds, {r['graph_captures']} graph captures, "
+            f"{r['uncaptured_steps']} uncaptured steps",
             flush=True,
         )
         run = {"psi0_mV": psi, "results": {k: np.asarray(v).tolist() for k, v in r.items()}}

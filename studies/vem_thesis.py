@@ -169,6 +169,9 @@ def main(argv=None) -> int:
                     "wall_time_s",
                     "wall_time_growth_s",
                     "steps_per_s",
+                    "rebuilds",
+                    "graph_captures",
+                    "uncaptured_steps",
                 )
             },
             "particle_steps_per_s": r["steps_per_s"] * n_particles,
@@ -192,6 +195,8 @@ def main(argv=None) -> int:
             f"z_final={f('z_final', '.2f')} maxov={100 * row['overlap_max_rel']:.2f}%d "
             f"capped={row['cycles_capped']}/{row['cycles']} steps={row['steps_total']} "
             f"wall={row['wall_time_s']:.1f}s ({row['particle_steps_per_s']:.3g} particle-steps/s) "
+            f"rebuilds={row['rebuilds']} captures={row['graph_captures']} "
+            f"uncaptured={row['uncaptured_steps']} "
             f"[{row['device']}]",
             flush=True,
         )

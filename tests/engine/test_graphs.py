@@ -43,8 +43,47 @@ def test_graphs_are_keyed_on_the_start_buffer(monkeypatch):
     assert cache.replay(32, body, "cuda:0", start="A")  # another length: a third capture
     assert len(FakeCapture.captures) == 3 and len(calls) == 3 * 64 - 32
     assert launched == [FakeCapture.captures[i] for i in (0, 1, 0, 2)]
+    assert cache.captures == 3
     cache.clear()
     assert cache.replay(64, body, "cuda:0", start="A") and len(FakeCapture.captures) == 4
+    assert cache.captures == 4  # counted over the cache's life, not reset by clear()
+
+
+@pytest.mark.cuda
+def test_graph_counts_count_captures_and_warm_up_steps():
+    """A run of 3 chunks and a rest of 10 steps: the first chunk runs uncaptured (warm-up),
+    the second is captured and replayed, the rest runs uncaptured."""
+    import warpgel as wg
+    from warpgel.engine import ContactModel, Simulation
+
+    from .helpers import R
+
+    rng = np.random.default_rng(4)
+    L = R * (4 * np.pi * 500 / (3 * 0.3)) ** (1 / 3)
+    sim = Simulation(
+        wg.Structure(rng.uniform(0, L, (500, 3)), R, wg.Box.cube(L)), ContactModel(), device="cuda"
+    )
+    sim.run(3 * 64 + 10)
+    c = sim.graph_counts
+    assert (c["graph_captures"], c["uncaptured_steps"]) == (1, 64 + 10) and c["rebuilds"] >= 1
+
+
+def test_graph_counts_are_zero_without_graphs():
+    import warpgel as wg
+    from warpgel.engine import ContactModel, Simulation
+
+    from .helpers import R
+
+    rng = np.random.default_rng(4)
+    L = R * (4 * np.pi * 200 / (3 * 0.3)) ** (1 / 3)
+    sim = Simulation(
+        wg.Structure(rng.uniform(0, L, (200, 3)), R, wg.Box.cube(L)), ContactModel(), device="cpu"
+    )
+    sim.run(130)
+    c = sim.graph_counts
+    assert (c["graph_captures"], c["uncaptured_steps"]) == (0, 0) and c[
+        "rebuilds"
+    ] == sim.diagnostics.rebuilds >= 1
 
 
 @pytest.mark.cuda

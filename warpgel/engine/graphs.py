@@ -21,12 +21,16 @@ import warp as wp
 
 
 class GraphCache:
-    """Graphs by chunk length, the key they were captured under and the warm-up flag."""
+    """Graphs by chunk length, the key they were captured under and the warm-up flag;
+    `captures` and `uncaptured_steps` count, over the cache's life, the graphs recorded and
+    the steps of a graph run that ran as plain launches (warm-up chunks, chunk rests)."""
 
     def __init__(self):
         self.graphs: dict[tuple, object] = {}
         self.key = None
         self.warm = False
+        self.captures = 0
+        self.uncaptured_steps = 0
 
     def clear(self) -> None:
         self.graphs.clear()
@@ -48,6 +52,7 @@ class GraphCache:
                 return False
             g = cap.graph
             self.graphs[(k, start)] = g
+            self.captures += 1
         try:
             wp.capture_launch(g)  # the first launch instantiates the graph
         except RuntimeError as e:  # pragma: no cover - depends on driver support

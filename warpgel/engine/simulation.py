@@ -362,6 +362,7 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
                 for _ in range(k):
                     self._body()
                 self._graphs.warm = True
+                self._graphs.uncaptured_steps += k if cuda_graph else 0
             done += k
             self.step_count += k
             self.time += k * self._dt
@@ -373,6 +374,17 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
 
     def step(self) -> Simulation:
         return self.run(1)
+
+    @property
+    def graph_counts(self) -> dict:
+        """CUDA-graph work so far: {"rebuilds", "graph_captures", "uncaptured_steps"} (the
+        last two stay 0 without graphs); what a protocol's wall time beyond its steps goes to."""
+        g = self._graphs
+        return {
+            "rebuilds": int(self.diagnostics.rebuilds),
+            "graph_captures": g.captures,
+            "uncaptured_steps": g.uncaptured_steps,
+        }
 
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict:

@@ -83,10 +83,6 @@ def bond_gaps(sim) -> np.ndarray:
     return sim.bond_gaps()
 
 
-def rebuilds(sim) -> int:
-    return int(sim.diagnostics.rebuilds)
-
-
 def engine_info(sim) -> dict:
     """The engine's run settings (provenance)."""
     return sim.info()

@@ -73,7 +73,7 @@ def final_results(proto, st, converged: bool, clusters, wall: float) -> dict:
         "steps_per_second": steps / wall_c if wall_c > 0 else math.nan,
         "particle_steps_per_second": steps * sim.n / wall_c if wall_c > 0 else math.nan,
         "phi": float(sim.structure().volume_fraction),
-        "rebuilds": es.rebuilds(sim),
+        **sim.graph_counts,
     }
     out.update(interpenetration(gaps, d))
     return out

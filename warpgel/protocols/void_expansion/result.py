@@ -53,6 +53,7 @@ def run_results(g, arrays: dict, k_star: int, growth_steps: int, growth_wall: fl
         "wall_time_growth_s": growth_wall,
         "wall_time_s": wall,
         "steps_per_s": growth_steps / max(growth_wall, 1e-9),
+        **g.sim.graph_counts,
     }
 
 
