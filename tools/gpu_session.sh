@@ -19,6 +19,16 @@ set -u
 OUT=${OUT:-out}; mkdir -p "$OUT"
 export PYTHONPATH=/tmp/site WARP_CACHE_PATH=/tmp/wc MPLBACKEND=Agg PYTHONUNBUFFERED=1
 quiet() { grep -v '^Warp\|^Module'; }
+# dem_as TAG STEPS [VAR=VALUE ...]: dem_step at RSIZES into rebuild$TAG.{json,log}, with the variables set
+dem_as() { local tag=$1 steps=$2; shift 2
+  env "$@" timeout ${T_REBUILD:-150} python3 benchmarks/dem_step.py --device cuda --sizes ${RSIZES:-8000 1000000} \
+    --steps "$steps" --json "$OUT/rebuild$tag.json" 2>&1 | quiet >> "$OUT/rebuild$tag.log"; }
+# pprof_as TAG [VAR=VALUE ...]: protocol_profile.py into pprof$TAG.{json,log}
+pprof_as() { local tag=$1; shift
+  env "$@" timeout ${T_PPROF:-150} python3 benchmarks/protocol_profile.py --device cuda --json "$OUT/pprof$tag.json" \
+    2>&1 | quiet > "$OUT/pprof$tag.log"; }
+# top40 PROF TXT: the 40 functions of a cProfile file with the most own time
+top40() { python3 -c "import pstats,sys; pstats.Stats(sys.argv[1]).sort_stats('tottime').print_stats(40)" "$1" > "$2" 2>&1; }
 for step in "$@"; do
   t0=$(date +%s)
   case $step in
@@ -44,27 +54,19 @@ for step in "$@"; do
                --windows 10 --json "$OUT/locality.json" 2>&1 | quiet > "$OUT/locality.log" ;;
     big)     timeout ${T_BIG:-280} python3 benchmarks/engine_compare.py --device cuda --sizes 20000000 --steps 200 \
                --no-profile --timeout 270 --json "$OUT/compare_2e7.json" 2>&1 | quiet > "$OUT/compare_2e7.log" ;;
-    rebuild) timeout ${T_REBUILD:-150} python3 benchmarks/dem_step.py --device cuda --sizes ${RSIZES:-8000 1000000} \
-               --steps ${RSTEPS:-1000} --json "$OUT/rebuild.json" 2>&1 | quiet > "$OUT/rebuild.log" ;;
+    rebuild) dem_as "" ${RSTEPS:-1000} ;;
     rebuild-prev) (cd benchmarks && PYTHONPATH=$PWD/../.devprev:/tmp/site python3 -c "import warpgel; print(warpgel.__file__)") > "$OUT/rebuild_prev.log"
-             PYTHONPATH=$PWD/.devprev:/tmp/site timeout ${T_REBUILD:-150} python3 benchmarks/dem_step.py --device cuda \
-               --sizes ${RSIZES:-8000 1000000} --steps 300 --json "$OUT/rebuild_prev.json" 2>&1 | quiet >> "$OUT/rebuild_prev.log" ;;
-    pprof)   timeout ${T_PPROF:-150} python3 benchmarks/protocol_profile.py --device cuda --json "$OUT/pprof.json" 2>&1 \
-               | quiet > "$OUT/pprof.log" ;;
-    pprof-256) WARPGEL_BLOCK_DIM=256 timeout ${T_PPROF:-150} python3 benchmarks/protocol_profile.py --device cuda \
-               --json "$OUT/pprof_256.json" 2>&1 | quiet > "$OUT/pprof_256.log" ;;
-    rebuild-256) WARPGEL_BLOCK_DIM=256 timeout ${T_REBUILD:-150} python3 benchmarks/dem_step.py --device cuda \
-               --sizes ${RSIZES:-8000 1000000} --steps ${RSTEPS:-1000} --json "$OUT/rebuild_256.json" 2>&1 | quiet > "$OUT/rebuild_256.log" ;;
-    pprof-prev) PYTHONPATH=$PWD/.devprev:/tmp/site timeout ${T_PPROF:-150} python3 benchmarks/protocol_profile.py --device cuda \
-               --json "$OUT/pprof_prev.json" 2>&1 | quiet > "$OUT/pprof_prev.log" ;;
+             dem_as _prev 300 PYTHONPATH=$PWD/.devprev:/tmp/site ;;
+    pprof)   pprof_as "" ;;
+    pprof-256) pprof_as _256 WARPGEL_BLOCK_DIM=256 ;;
+    rebuild-256) dem_as _256 ${RSTEPS:-1000} WARPGEL_BLOCK_DIM=256 ;;
+    pprof-prev) pprof_as _prev PYTHONPATH=$PWD/.devprev:/tmp/site ;;
     bdprof)  timeout ${T_BD:-230} python3 -m cProfile -o "$OUT/bd15.prof" studies/bd_thesis.py --device cuda --preset thesis \
                --psi0 15 --time-cap 0.5 --wall-cap 200 --no-progress 2>&1 | quiet | tail -4 > "$OUT/bdprof.log"
-             python3 -c "import pstats,sys; pstats.Stats(sys.argv[1]).sort_stats('tottime').print_stats(40)" "$OUT/bd15.prof" \
-               > "$OUT/bdprof_top.txt" 2>&1 ;;
+             top40 "$OUT/bd15.prof" "$OUT/bdprof_top.txt" ;;
     vemprof) timeout ${T_VEM:-120} python3 -m cProfile -o "$OUT/vem05.prof" studies/vem_thesis.py --device cuda --quick --n 0.5 \
                2>&1 | quiet | tail -4 > "$OUT/vemprof.log"
-             python3 -c "import pstats,sys; pstats.Stats(sys.argv[1]).sort_stats('tottime').print_stats(40)" "$OUT/vem05.prof" \
-               > "$OUT/vemprof_top.txt" 2>&1 ;;
+             top40 "$OUT/vem05.prof" "$OUT/vemprof_top.txt" ;;
     ncu)     # hardware counters of the step's kernels (Nsight Compute; HOPPER.md: leave the clocks alone)
              timeout ${T_NCU:-240} ncu --clock-control none --kernel-name regex:"${NCU_KERNELS:-pair_forces|gather|integrate}" \
                --launch-skip 30 --launch-count ${NCU_COUNT:-6} --section SpeedOfLight --section MemoryWorkloadAnalysis \
