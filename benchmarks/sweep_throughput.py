@@ -29,7 +29,13 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-VARYING = ("wall_time_s", "device", "device_id", "worker", "error", "id")
+# Columns that differ between settings of the same sweep without any result differing: where and
+# how fast a run went, and how a run cut by --budget was split (a resumed VEM run captures its
+# CUDA graphs again, so graph_captures and uncaptured_steps count the pieces).
+VARYING = (
+    "wall_time_s", "device", "device_id", "worker", "error", "id",
+    "wall_time_growth_s", "steps_per_s", "graph_captures", "uncaptured_steps",
+)  # fmt: skip
 STATE = "bench_state.json"
 
 
@@ -111,11 +117,16 @@ def one_setting(args, label: str, workers=None, k=None) -> dict:
         "device_ids_used": sorted({str((r.get("device") or {}).get("id")) for r in done}),
         "workers_used": sorted({str((r.get("worker") or {}).get("name")) for r in done}),
         "failed": [(r["index"], r.get("error")) for r in runs if r["status"] != "done"],
-        "table": [{c: v for c, v in t.items() if c not in VARYING} for t in collect_rows(folder)],
+        "table": comparable(collect_rows(folder)),
     }
     state.update(complete=True, row=row)
     (folder / STATE).write_text(json.dumps(state, indent=1, default=str))
     return row
+
+
+def comparable(table: list[dict]) -> list[dict]:
+    """The results table without its VARYING columns: what two settings must agree on."""
+    return [{c: v for c, v in row.items() if c not in VARYING} for row in table]
 
 
 def _load(path: Path):
@@ -159,12 +170,12 @@ def main(argv=None) -> int:
         if args.json:
             _dump(args.json, rows)
     signal.alarm(0)
-    same = all(r["table"] == rows[0]["table"] for r in rows)
+    same = all(comparable(r["table"]) == comparable(rows[0]["table"]) for r in rows)
     print(f"result tables identical across settings: {same}")
     other = None
     if args.compare:
         theirs = json.loads(Path(args.compare).read_text())["settings"][0]["table"]
-        other = theirs == rows[0]["table"]
+        other = comparable(theirs) == comparable(rows[0]["table"])
         print(f"result table identical to {args.compare}: {other}")
     if args.json:
         _dump(args.json, rows, same, other)

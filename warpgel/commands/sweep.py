@@ -32,7 +32,12 @@ def register(sub):
         "--scheduler", default=None, help="a running Dask scheduler: tcp://host:port or a scheduler file"
     )
     p.add_argument("--workers", type=int, default=None, help="CPU worker processes (default: the CPU cores)")
-    p.add_argument("--runs-per-gpu", type=int, default=None, help="runs at once on each GPU (default 1)")
+    p.add_argument(
+        "--runs-per-gpu",
+        type=int,
+        default=None,
+        help="runs at once on each GPU (default 1; with CUDA MPS on, 4-8 pay at N = 8000: docs/sweeps.md)",
+    )
     p.add_argument("--resume", action="store_true", help="go on with a sweep in DIR: skip its finished runs")
     p.add_argument(
         "--set",
