@@ -3,9 +3,13 @@ and the quick-min integrator kernel (warpgel.engine.QuickMin).
 
 `relax_partials` runs P threads; thread p visits the particles of ids p, p + P, p + 2P, ...
 (wherever a spatial re-sort stored them: P.rank) and writes one row of partial sums.
-`relax_reduce` sums the P rows per column in a fixed order. Both are gather-style (no
-atomics), so every stop decision is bit-reproducible on any device and storage order, and
-only NCOL numbers travel to the host per convergence check.
+`relax_fold` then folds the rows in levels: row g of a level is the sum (max for
+OVERLAP_MAX) of rows g F .. g F + F - 1 of the level before, left to right, until one row is
+left (F = FAN_IN). Every thread's chain of dependent loads is short (a few particles, then F
+rows) where one thread per column summing all P rows was a chain of P; the order is fixed by
+P and F alone. Both are gather-style (no atomics), so every stop decision is
+bit-reproducible on any device and storage order, and only NCOL numbers travel to the host
+per convergence check.
 
 Only particles whose kind bit is set in `kind_mask` are counted (their contacts with any
 partner count).
@@ -114,16 +118,55 @@ def relax_partials(
     partial[p, N_SELECTED] = nsel
 
 
+FAN_IN = 32  # rows folded into one by a relax_fold thread
+
+
 @wp.kernel
-def relax_reduce(partial: wp.array2d(dtype=wp.float64), out: wp.array(dtype=wp.float64)):
-    c = wp.tid()
-    s = wp.float64(0.0)
-    for p in range(partial.shape[0]):
+def relax_fold(inp: wp.array2d(dtype=wp.float64), fan_in: int, out: wp.array2d(dtype=wp.float64)):
+    g, c = wp.tid()
+    first = g * fan_in
+    last = wp.min(first + fan_in, inp.shape[0])
+    s = inp[first, c]
+    for r in range(first + 1, last):
         if c == OVERLAP_MAX:
-            s = wp.max(s, partial[p, c])
+            s = wp.max(s, inp[r, c])
         else:
-            s += partial[p, c]
-    out[c] = s
+            s += inp[r, c]
+    out[g, c] = s
+
+
+@wp.kernel
+def relax_rule(
+    obs: wp.array2d(dtype=wp.float64),
+    force_ratio: wp.float64,
+    overlap_at: wp.float64,
+    kinetic_at: wp.float64,
+    use_mean_overlap: int,
+    loop: wp.array(dtype=wp.int32),
+):
+    """Clear loop[0] when a stop rule of protocols.Relax holds for the reduced row obs[0]:
+    the host's `measure` + `Relax.rule` on the same numbers (force_ratio < 0 or overlap_at
+    < 0: that rule is off), in the same float64 operations, so both decide alike."""
+    zero = wp.float64(0.0)
+    n = wp.max(obs[0, N_SELECTED], wp.float64(1.0))
+    total_c = obs[0, N_CONTACTS]
+    ratio = zero
+    mean_u = zero
+    if total_c > zero:
+        mean_fc = obs[0, CONTACT_FORCE] / total_c
+        num = zero
+        if obs[0, N_TOUCHING] > zero:
+            num = obs[0, NET_FORCE_TOUCHING] / obs[0, N_TOUCHING]
+        if mean_fc > zero:
+            ratio = num / mean_fc
+        mean_u = obs[0, OVERLAP_SUM] / total_c
+    if force_ratio >= zero and total_c / n > zero and ratio <= force_ratio:
+        loop[0] = 0
+    u = obs[0, OVERLAP_MAX]
+    if use_mean_overlap != 0:
+        u = mean_u
+    if overlap_at >= zero and u <= overlap_at and obs[0, KINETIC] / n <= kinetic_at:
+        loop[0] = 0
 
 
 @wp.kernel

@@ -269,19 +269,53 @@ def stress(sim) -> np.ndarray:
     return np.einsum("i,ijk->jk", vol, particle_stress(sim)) / sim.box.volume
 
 
+def probe_rows(n: int) -> int:
+    """Partial-sum rows of the relaxation reduction for n particles: one particle per row up
+    to 8192, then 8192 rows up to 16 particles per row, then n / 16 rows (5.5 B per particle)."""
+    n = max(int(n), 1)
+    return min(n, max(8192, -(-n // 16)))
+
+
+def fold_levels(rows: int, device) -> list:
+    """Buffers (rows_k, NCOL) of the fold: `rows` partial rows, then ceil(rows_k / FAN_IN)
+    per level down to one row."""
+    from ..kernels import relax as kr
+
+    levels = [wp.zeros((rows, kr.NCOL), dtype=wp.float64, device=device)]
+    while levels[-1].shape[0] > 1:
+        levels.append(
+            wp.zeros((-(-levels[-1].shape[0] // kr.FAN_IN), kr.NCOL), dtype=wp.float64, device=device)
+        )
+    return levels
+
+
+def fold(levels: list) -> None:
+    """Enqueue the fold of levels[0] down to levels[-1] (kernels/relax.py relax_fold)."""
+    from ..kernels import relax as kr
+
+    for inp, out in zip(levels[:-1], levels[1:], strict=True):
+        wp.launch(kr.relax_fold, out.shape, inputs=[inp, kr.FAN_IN], outputs=[out], device=out.device)
+
+
 class Probe:
     """Device buffers of the relaxation reduction (kernels/relax.py), owned by a Simulation:
-    P = min(N, 1024) rows of partial sums and the (NCOL,) result."""
+    P = probe_rows(N) rows of partial sums, folded FAN_IN rows at a time down to the (NCOL,)
+    result."""
 
     def __init__(self, n: int, device: str):
-        from ..kernels import relax as kr
 
-        self.n_partials = int(min(max(n, 1), 1024))
-        self.partial = wp.zeros((self.n_partials, kr.NCOL), dtype=wp.float64, device=device)
-        self.out = wp.zeros(kr.NCOL, dtype=wp.float64, device=device)
+        self.n_partials = probe_rows(n)
+        self.levels = fold_levels(self.n_partials, device)
+        self.partial = self.levels[0]
 
-    def reduce(self, ctx, kinds=None) -> np.ndarray:
-        """The (NCOL,) vector for the particles of the given kinds (one small copy)."""
+    @property
+    def result(self) -> wp.array:
+        """The reduced row, shape (1, NCOL), on the device."""
+        return self.levels[-1]
+
+    def launch(self, ctx, kinds=None) -> None:
+        """Enqueue the reduction of the particles of the given kinds into `result` (no copy;
+        capturable)."""
         from ..kernels import relax as kr
 
         wp.launch(
@@ -291,8 +325,18 @@ class Probe:
             outputs=[self.partial],
             device=ctx.device,
         )
-        wp.launch(kr.relax_reduce, kr.NCOL, inputs=[self.partial], outputs=[self.out], device=ctx.device)
-        return self.out.numpy().astype(np.float64)
+        fold(self.levels)
+
+    def read(self) -> np.ndarray:
+        """The (NCOL,) vector of the last reduction (one small copy)."""
+        from ..kernels import relax as kr
+
+        return self.result.numpy().reshape(kr.NCOL).astype(np.float64)
+
+    def reduce(self, ctx, kinds=None) -> np.ndarray:
+        """The (NCOL,) vector for the particles of the given kinds (one small copy)."""
+        self.launch(ctx, kinds)
+        return self.read()
 
 
 class Observables:
@@ -362,9 +406,14 @@ class Observables:
     def observe(self, kinds=None) -> np.ndarray:
         """The relaxation observables (kernels/relax.py columns, NCOL floats) of the particles
         of the given kinds (None: all), reduced on the device in a fixed order (one small copy)."""
+        return self.probe.reduce(self.ctx, kinds)
+
+    @property
+    def probe(self) -> Probe:
+        """The device buffers of `observe` (for device loops: Probe.launch, Probe.result)."""
         if self._probe is None:
             self._probe = Probe(self.n, self.device)
-        return self._probe.reduce(self.ctx, kinds)
+        return self._probe
 
     def structure(self, mask=None) -> Structure:
         """Current configuration (optionally a subset) as a Structure with intact bonds."""
