@@ -29,6 +29,7 @@ class GraphCache:
         self.graphs: dict[tuple, object] = {}
         self.key = None
         self.warm = False
+        self.warm_loops: set = set()  # device loops (engine/loops.py) run once uncaptured
         self.captures = 0
         self.uncaptured_steps = 0
 
@@ -36,6 +37,7 @@ class GraphCache:
         self.graphs.clear()
         self.key = None
         self.warm = False
+        self.warm_loops.clear()
 
     def replay(self, k: int, body, device, start=None) -> bool:
         """Launch the graph of k calls of `body` starting from position buffer `start` (an

@@ -7,6 +7,7 @@ docstring; docs/engine.md describes the seams, the status slots and table growth
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import warp as wp
@@ -22,6 +23,7 @@ from .contacts import ContactTable, contact_forces, pair_pass
 from .geometry import Geometry
 from .graphs import GraphCache
 from .integrators import DampedLeapfrog
+from .loops import loop_ok, run_until
 from .model import ContactModel
 from .neighbors import NeighborList
 from .observables import Observables, Probe
@@ -155,6 +157,10 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
         self._serial = not cuda  # StepOptions.serial: the CPU runs the contacts as one loop
         self._fusing = False
         self._probe: Probe | None = None
+        self._loop: wp.array | None = None  # device-loop flag, chunk count and budget (engine/loops.py)
+        # runs repeat their chunks, and relaxations their checks, as device loops (engine/loops.py);
+        # off until measured on a GPU: WARPGEL_DEVICE_LOOPS=1 turns it on
+        self.device_loops = os.environ.get("WARPGEL_DEVICE_LOOPS", "") == "1"
         self._dt: float | None = None
         self.resort_every = int(resort)
         self._resort_at = 0
@@ -351,6 +357,9 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
             self._graphs.key = key
         while done < steps:
             k = min(chunk, steps - done)
+            if self.device_loops and steps - done >= 2 * chunk and loop_ok(self, chunk):
+                done += chunk * run_until(self, chunk, (steps - done) // chunk, clock=chunk)
+                continue
             if cuda_graph and k == chunk and self._graphs.warm:
                 x_before = self.state.x
                 if not self._graphs.replay(k, self._body, self.device, start=x_before.ptr):
@@ -374,6 +383,17 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
 
     def step(self) -> Simulation:
         return self.run(1)
+
+    def run_until(self, chunk: int, max_chunks: int, decide=None, key=()) -> int:
+        """Up to max_chunks chunks of `chunk` steps as one device loop, stopped by the kernels
+        decide(ctx, loop) enqueues after each chunk (warpgel/engine/loops.py); returns the
+        chunks run."""
+        return run_until(self, chunk, max_chunks, decide, key)
+
+    def _loop_array(self) -> wp.array:
+        if self._loop is None:
+            self._loop = wp.zeros(3, dtype=wp.int32, device=self.device)
+        return self._loop
 
     @property
     def graph_counts(self) -> dict:

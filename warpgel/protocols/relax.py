@@ -52,6 +52,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+import warp as wp
 
 from ..engine.integrators import DampedLeapfrog, Descent, QuickMin
 from ..errors import InputError
@@ -280,12 +281,12 @@ class Relax:
 
     def rule(self, s: RelaxState, length: float, k: float) -> str | None:
         """The rule that holds for observation `s`, or None."""
+        _, u_at, ke_at, _ = self._tolerances(length, k)  # the numbers relax_rule gets
         if self.force_ratio is not None and s.contacts_per_particle > 0 and s.force_ratio <= self.force_ratio:
             return "balanced"
         if self.overlap is not None:
             u = s.mean_overlap if self.use_mean_overlap else s.max_overlap
-            ke_tol = 0.5 * k * (self.kinetic * length) ** 2
-            if u <= self.overlap * length and s.kinetic_per_particle <= ke_tol:
+            if u <= u_at and s.kinetic_per_particle <= ke_at:
                 return "free"
         return None
 
@@ -335,8 +336,44 @@ class Relax:
                 return RelaxResult(done, why, s)
             if done >= self.max_steps:
                 return RelaxResult(done, "cap", s)
-            sim.run(min(self.check_every, self.max_steps - done))
+            full = (self.max_steps - done) // self.check_every
+            if full >= 1 and callback is None and self._on_device(sim):
+                decide, key = self._decide(sim, length, k), self._key(length, k)
+                check += sim.run_until(self.check_every, full, decide, key) - 1
+            else:
+                sim.run(min(self.check_every, self.max_steps - done))
             done = sim.step_count - start
+
+    # ------------------------------------------------------------------ device loops
+    def _on_device(self, sim) -> bool:
+        """Whether the checks run inside a device loop (Simulation.device_loops, no recorder:
+        they need every observation on the host)."""
+        from ..engine.loops import loop_ok
+
+        on = bool(getattr(sim, "device_loops", False)) and not self.events.recorders
+        return on and loop_ok(sim, self.check_every)
+
+    def _tolerances(self, length: float, k: float) -> tuple[float, float, float, int]:
+        """The rule's numbers as kernels/relax.py relax_rule takes them (-1: rule off)."""
+        fr = -1.0 if self.force_ratio is None else float(self.force_ratio)
+        u_at = -1.0 if self.overlap is None else self.overlap * length
+        ke_at = 0.5 * k * (self.kinetic * length) ** 2
+        return fr, u_at, ke_at, int(self.use_mean_overlap)
+
+    def _key(self, length: float, k: float) -> tuple:
+        return ("relax", self.kinds, *self._tolerances(length, k))
+
+    def _decide(self, sim, length: float, k: float):
+        """decide(ctx, loop) of a device loop: the observation, then the stop rule on it."""
+        from ..kernels import relax as kr
+
+        probe, tol = sim.probe, self._tolerances(length, k)
+
+        def decide(ctx, loop):
+            probe.launch(ctx, self.kinds)
+            wp.launch(kr.relax_rule, 1, inputs=[probe.result, *tol], outputs=[loop], device=ctx.device)
+
+        return decide
 
     # ------------------------------------------------------------------ events
     def _emit(self, kind: str, sim, **fields) -> None:
