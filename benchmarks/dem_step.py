@@ -122,6 +122,29 @@ def profile(sim: Simulation, device: str, reps: int = 50) -> dict:
     }
 
 
+def profiler_window(sim: Simulation, device: str) -> None:
+    """Each kernel of one bonded step once, between cuProfilerStart and cuProfilerStop (the
+    CUDA driver's, through ctypes), for `ncu --profile-from-start off`: Nsight Compute then
+    sees the step of the measured packing, not the quick-min steps that made it, and no graph
+    (it cannot profile the kernel nodes of the engine's graphs)."""
+    import ctypes
+    from dataclasses import replace
+
+    from warpgel.engine import DampedLeapfrog
+    from warpgel.engine.contacts import contact_forces, pair_pass
+
+    cuda = ctypes.CDLL("libcuda.so.1")
+    ctx = replace(sim.ctx, dt=0.0)  # steps that move nothing
+    wp.synchronize_device(device)
+    cuda.cuProfilerStart()
+    contact_forces(ctx, serial=sim.serial)  # pair_forces + gather_contacts
+    DampedLeapfrog(damping=0.7).apply(ctx)  # integrate
+    pair_pass(ctx)
+    DampedLeapfrog(damping=0.7).fuse(ctx, sim.state.spare_positions())  # the fused gather_damped
+    wp.synchronize_device(device)
+    cuda.cuProfilerStop()
+
+
 def kernel_table(timing_results, per: int) -> dict:
     """Milliseconds per `per` (steps, rebuilds) of each kernel of CUDA kernel timer results
     (wp.ScopedTimer(cuda_filter=wp.TIMING_KERNEL)), by kernel key, largest first."""
@@ -168,6 +191,7 @@ def bench(
     sort: bool = False,
     resort: bool = False,
     fuse: bool | None = None,
+    window: bool = False,
 ) -> dict:
     t0 = time.perf_counter()
     if kind == "random":
@@ -195,6 +219,8 @@ def bench(
     nbytes = device_bytes(sim)  # before the profile, which allocates the fused step's buffer
     cuda = wp.get_device(device).is_cuda
     parts = profile(sim, device) if cuda else {}
+    if cuda and window:
+        profiler_window(sim, device)
     return {
         "kernel_ms": parts,
         "rebuild_kernel_ms": rebuild_kernels(sim, 20 if cuda else 3),
@@ -226,13 +252,19 @@ def main() -> None:
     ap.add_argument("--resort", action="store_true", help="re-sort the device arrays before timing")
     ap.add_argument("--no-fuse", action="store_true", help="gather and integrator as two kernels")
     ap.add_argument("--json", default=None, help="write results here")
+    ap.add_argument(
+        "--profiler-window",
+        action="store_true",
+        help="CUDA: a step's kernels for ncu --profile-from-start off",
+    )
     args = ap.parse_args()
     dev = wdev.resolve(args.device)
     rows = []
     for n in args.sizes:
         steps = args.steps or (2000 if wp.get_device(dev).is_cuda else 50)
         fuse = False if args.no_fuse else None
-        rows.append(bench(n, dev, steps, args.chunk, args.packing, args.sort, args.resort, fuse))
+        opts = (args.packing, args.sort, args.resort, fuse, args.profiler_window)
+        rows.append(bench(n, dev, steps, args.chunk, *opts))
         r = rows[-1]
         name = r["packing"] + (" sorted" if r.get("sorted") else "") + (" resorted" if args.resort else "")
         print(

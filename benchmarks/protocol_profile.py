@@ -17,6 +17,9 @@ Protocols (--protocol):
   and a few growth cycles (quick-min relaxation), i.e. what `studies/vem_thesis.py --quick
   --n 0.5` runs for ~4.6e5 steps.
 
+``--bd-z Z`` first coagulates the BD suspension to Z bonds per particle (the 15 mV run ends at
+5.2): the step of the run's later part, where contacts and bonds make the gathers longer.
+
     python benchmarks/protocol_profile.py --device cuda --protocol bd vem --json out.json
 """
 
@@ -31,7 +34,7 @@ import warp as wp
 from warpgel import device as wdev
 
 
-def bd_sim(device: str, n: int, seed: int = 0):
+def bd_sim(device: str, n: int, seed: int = 0, z: float = 0.0):
     from warpgel import presets
     from warpgel.protocols import BrownianCoagulation
 
@@ -40,6 +43,8 @@ def bd_sim(device: str, n: int, seed: int = 0):
     proto = BrownianCoagulation(**kw)
     st = proto.setup()
     proto.prepare(st)
+    while 2.0 * st.sim.n_bonds / st.sim.n < z and not proto.advance(st):
+        pass  # coagulate to z bonds per particle: the state of the run's later part
     return st.sim, st.plan["chunk"]
 
 
@@ -69,9 +74,9 @@ def kernels_per_step(sim, steps: int) -> tuple[dict, int]:
     return kernel_table(t.timing_results, steps), round(len(t.timing_results) / steps)
 
 
-def profile(name: str, device: str, steps: int, n: int = 8000) -> dict:
+def profile(name: str, device: str, steps: int, n: int = 8000, bd_z: float = 0.0) -> dict:
     t0 = time.perf_counter()
-    sim, chunk = bd_sim(device, n) if name == "bd" else vem_sim(device, n)
+    sim, chunk = bd_sim(device, n, z=bd_z) if name == "bd" else vem_sim(device, n)
     setup_s = time.perf_counter() - t0
     sim.run(4 * chunk, chunk=chunk)  # capture
     wp.synchronize_device(device)
@@ -90,6 +95,7 @@ def profile(name: str, device: str, steps: int, n: int = 8000) -> dict:
         "us_per_step": 1e6 * wall / steps,
         "particle_steps_per_s": sim.n * steps / wall,
         "rebuilds_per_1000_steps": 1000.0 * rebuilds / steps,
+        "bonds_per_particle": 2.0 * sim.n_bonds / sim.n,
     }
     if wp.get_device(device).is_cuda:
         ms, launches = kernels_per_step(sim, min(steps, 512))
@@ -105,6 +111,12 @@ def main() -> None:
     ap.add_argument("--protocol", nargs="+", choices=("bd", "vem"), default=["bd", "vem"])
     ap.add_argument("--steps", type=int, default=None, help="timed steps (default: 20 000 CUDA, 256 CPU)")
     ap.add_argument("--n", type=int, default=8000, help="N (BD) or N_S (VEM); the thesis: 8000")
+    ap.add_argument(
+        "--bd-z",
+        type=float,
+        default=0.0,
+        help="bd: coagulate to this many bonds per particle first (0: suspension)",
+    )
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     if args.steps is not None and args.steps < 1:
@@ -115,10 +127,11 @@ def main() -> None:
     steps = args.steps or (20_000 if wp.get_device(dev).is_cuda else 256)
     rows = []
     for name in args.protocol:
-        r = profile(name, dev, steps, args.n)
+        r = profile(name, dev, steps, args.n, args.bd_z)
         rows.append(r)
         print(
-            f"{name}: N = {r['n']}, {r['us_per_step']:.1f} us per step (graphs), "
+            f"{name}: N = {r['n']}, z_b = {r['bonds_per_particle']:.2f}, "
+            f"{r['us_per_step']:.1f} us per step (graphs), "
             f"{r['particle_steps_per_s']:.3e} particle-steps/s, {r['rebuilds_per_1000_steps']:.2f} rebuilds "
             f"per 1000 steps, set-up {r['setup_s']:.1f} s on {r['device']}",
             flush=True,

@@ -35,6 +35,7 @@ import warp as wp
 
 from .contacts import BONDED, CAND, NEW_BOND, OPEN, claim_slot, partner
 from .integrate import commit_position, external_force, finite
+from .regcap import step_kernel
 from .space import min_image
 from .tables import Candidates, ContactRows, Particles, candidate, label_of
 
@@ -85,7 +86,7 @@ def eval_dlvo_force(
     out[i] = dlvo_force(r[i], params[0])
 
 
-@wp.kernel
+@step_kernel
 def dlvo_pairs(
     P: Particles,
     C: ContactRows,
@@ -126,7 +127,7 @@ def dlvo_pairs(
             f_pair[q] = v
 
 
-@wp.kernel
+@step_kernel
 def dlvo_gather(
     P: Particles,
     N: Candidates,

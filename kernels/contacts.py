@@ -27,6 +27,7 @@ state from both sides (same value, so the order of the two writes does not matte
 import warp as wp
 
 from .contact_law import Load, Material, PairForce, canonical_pair_force, contact_load, pair_force, series
+from .regcap import step_kernel
 from .space import min_image
 from .status import BROKEN_SHEAR, BROKEN_TENSILE, MAX_SLOTS, SLOT_OVERFLOW, raise_max
 from .tables import Candidates, ContactRows, Particles, candidate, kn_of
@@ -165,7 +166,7 @@ def open_candidate(
             C.touched[b] = wp.int8(1)
 
 
-@wp.kernel
+@step_kernel
 def pair_forces(
     P: Particles,
     C: ContactRows,
@@ -257,7 +258,7 @@ def gather_particle(
     return add_new(P, N, C, L, periodic, status, i, xi, ri, kni, out)
 
 
-@wp.kernel
+@step_kernel
 def gather_contacts(
     P: Particles,
     N: Candidates,

@@ -12,13 +12,14 @@ import warp as wp
 
 from .contacts import gather_particle
 from .integrate import commit_into, damped_step, finite
+from .regcap import step_kernel
 from .relax import quickmin_step
 from .tables import Candidates, ContactRows, Particles
 
 wp.set_module_options({"fuse_fp": False})  # no FMA contraction: CUDA rounds as the CPU (docs/engine.md)
 
 
-@wp.kernel
+@step_kernel
 def gather_damped(
     P: Particles,
     N: Candidates,
@@ -42,7 +43,7 @@ def gather_damped(
     commit_into(x_out, i, xi, ok, P, N, half_skin, L, periodic, rebuild, status)
 
 
-@wp.kernel
+@step_kernel
 def gather_quickmin(
     P: Particles,
     N: Candidates,

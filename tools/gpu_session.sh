@@ -14,6 +14,11 @@
 #   the same with Warp's default 256 threads per block (WARPGEL_BLOCK_DIM); bdprof, vemprof: the
 #   bd15 and vem runs under cProfile (host time by function); ncu: Nsight Compute sections of the step's
 #   kernels at NSIZE (default 1e6); etests: the engine's CUDA tests of the rebuild
+#   rebuild-rNN / pprof-rNN (NN = 64, 72, 80, ...): the same with WARPGEL_MAX_REGISTERS=NN, the register
+#   cap of the heavy step kernels (kernels/regcap.py); compare with rebuild / pprof in the same call
+#   pprof-gel: the BD step once coagulated to BD_Z = 4.5 bonds per particle (the run's later part);
+#   tests-loops: the CUDA suite with WARPGEL_DEVICE_LOOPS=1 (every run and relaxation as device loops);
+#   vem-loops: the vem run with WARPGEL_DEVICE_LOOPS=1 (relaxations as device loops, engine/loops.py), after vem
 # Every step writes its result under $OUT as it finishes.
 set -u
 OUT=${OUT:-out}; mkdir -p "$OUT"
@@ -37,6 +42,8 @@ for step in "$@"; do
                && python3 -m pip install -q --no-deps --no-build-isolation -e . > "$OUT/pip.log" 2>&1
              nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | tee "$OUT/gpu.txt" ;;
     tests)   timeout ${T_TESTS:-270} python3 -m pytest -q -m cuda -p no:cacheprovider -rs tests 2>&1 | tail -30 > "$OUT/cuda_tests.log" ;;
+    tests-loops) WARPGEL_DEVICE_LOOPS=1 timeout ${T_TESTS:-270} python3 -m pytest -q -m cuda -p no:cacheprovider -rs tests \
+               2>&1 | tail -30 > "$OUT/cuda_tests_loops.log" ;;
     shear)   timeout ${T_SHEAR:-120} python3 benchmarks/shear_step.py --device cuda --input .devdata/ch8/bd_14_s0.h5 \
                --cycles 10 --steps-per-cycle 40000 2>&1 | quiet > "$OUT/shear8000.log" ;;
     compare) timeout ${T_COMPARE:-200} python3 benchmarks/engine_compare.py --device cuda --baseline old=.devbase fma=.devfma \
@@ -61,6 +68,10 @@ for step in "$@"; do
     pprof-256) pprof_as _256 WARPGEL_BLOCK_DIM=256 ;;
     rebuild-256) dem_as _256 ${RSTEPS:-1000} WARPGEL_BLOCK_DIM=256 ;;
     pprof-prev) pprof_as _prev PYTHONPATH=$PWD/.devprev:/tmp/site ;;
+    rebuild-r*) dem_as _r${step#rebuild-r} ${RSTEPS:-1000} WARPGEL_MAX_REGISTERS=${step#rebuild-r} ;;  # e.g. rebuild-r64
+    pprof-gel) timeout ${T_PPROF:-200} python3 benchmarks/protocol_profile.py --device cuda --protocol bd \
+               --bd-z ${BD_Z:-4.5} --json "$OUT/pprof_gel.json" 2>&1 | quiet > "$OUT/pprof_gel.log" ;;
+    pprof-r*) pprof_as _r${step#pprof-r} WARPGEL_MAX_REGISTERS=${step#pprof-r} ;;
     bdprof)  timeout ${T_BD:-230} python3 -m cProfile -o "$OUT/bd15.prof" studies/bd_thesis.py --device cuda --preset thesis \
                --psi0 15 --time-cap 0.5 --wall-cap 200 --no-progress 2>&1 | quiet | tail -4 > "$OUT/bdprof.log"
              top40 "$OUT/bd15.prof" "$OUT/bdprof_top.txt" ;;
@@ -68,15 +79,21 @@ for step in "$@"; do
                2>&1 | quiet | tail -4 > "$OUT/vemprof.log"
              top40 "$OUT/vem05.prof" "$OUT/vemprof_top.txt" ;;
     ncu)     # hardware counters of the step's kernels (Nsight Compute; HOPPER.md: leave the clocks alone)
-             timeout ${T_NCU:-240} ncu --clock-control none --kernel-name regex:"${NCU_KERNELS:-pair_forces|gather|integrate}" \
-               --launch-skip 30 --launch-count ${NCU_COUNT:-6} --section SpeedOfLight --section MemoryWorkloadAnalysis \
-               --section Occupancy --section LaunchStats python3 benchmarks/dem_step.py --device cuda \
-               --sizes ${NSIZE:-1000000} --steps 60 > "$OUT/ncu_${NSIZE:-1000000}.txt" 2>&1 ;;
+             # only the kernels of one bonded step (dem_step --profiler-window), not the packing's generation
+             timeout ${T_NCU:-240} ncu --clock-control none --profile-from-start off --section SpeedOfLight \
+               --section MemoryWorkloadAnalysis --section Occupancy --section LaunchStats --section WarpStateStats \
+               python3 benchmarks/dem_step.py --device cuda --profiler-window \
+               --sizes ${NSIZE:-1000000} --steps 60 > "$OUT/ncu_${NSIZE:-1000000}${NCU_TAG:-}.txt" 2>&1 ;;
     etests)  timeout ${T_ETESTS:-120} python3 -m pytest -q -m cuda -p no:cacheprovider -rs tests/engine/test_scan.py \
                tests/engine/test_candidates.py tests/engine/test_cuda_determinism.py tests/engine/test_neighbors.py 2>&1 \
                | tail -15 > "$OUT/etests.log" ;;
     vem)     timeout ${T_VEM:-120} python3 studies/vem_thesis.py --device cuda --quick --n 0.5 \
                --json "$OUT/vem05.json" 2>&1 | quiet | tail -20 > "$OUT/vem05.log" ;;
+    vem-loops) WARPGEL_DEVICE_LOOPS=1 timeout ${T_VEM:-120} python3 studies/vem_thesis.py --device cuda --quick --n 0.5 \
+               --json "$OUT/vem05_loops.json" 2>&1 | quiet | tail -20 > "$OUT/vem05_loops.log"
+             python3 -c "import json,sys; a,b=(json.load(open(f)) for f in sys.argv[1:]); k=('q_i','z_i','steps_total'); \
+               print('vem vs vem-loops:', [(x, a['runs'][0].get(x), b['runs'][0].get(x)) for x in k])" \
+               "$OUT/vem05.json" "$OUT/vem05_loops.json" >> "$OUT/vem05_loops.log" 2>&1 ;;
     bd15)    timeout ${T_BD:-230} python3 studies/bd_thesis.py --device cuda --preset thesis --psi0 15 --time-cap 0.5 \
                --wall-cap 200 --no-progress --json "$OUT/bd15.json" 2>&1 | quiet | tail -16 > "$OUT/bd15.log" ;;
     ch8gen)  mkdir -p /root/ch8 /root/ch8ck   # a carried .devdata/ch8{,ck} (an earlier session's tar) goes on

@@ -10,6 +10,10 @@ size changes no result, only the speed.
 
 WARPGEL_BLOCK_DIM=<32..1024, a multiple of 32> fixes the value on CUDA (256 = Warp's
 default), for before/after measurements in one process tree.
+
+Measured on the H100 (docs/benchmarks.md, fourth session): +2 % for the DEM step and BD at
+N = 8 000, -2 % for VEM at 12 000, nothing at 1e6: the step kernels at these sizes are
+chains of dependent loads whatever the block.
 """
 
 from __future__ import annotations
