@@ -127,18 +127,13 @@ def dlvo_pairs(
             f_pair[q] = v
 
 
-@step_kernel
-def dlvo_gather(
-    P: Particles,
-    N: Candidates,
-    C: ContactRows,
-    f_pair: wp.array(dtype=wp.vec3d),
-    status: wp.array(dtype=wp.int32),
+@wp.func
+def dlvo_sum(
+    N: Candidates, C: ContactRows, f_pair: wp.array(dtype=wp.vec3d), status: wp.array(dtype=wp.int32), i: int
 ):
-    """DLVO pass 2, thread i: P.f[i] += its pairs' forces in candidate-row order (partner-id
+    """The DLVO force on particle i: its pairs' f_pair in candidate-row order (partner-id
     order: the sum's order never depends on the rebuild or the thread schedule); each pair
     bonded in pass 1 takes its slot in row i (claim_slot, in the same order)."""
-    i = wp.tid()
     zero = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(0.0))
     fi = zero
     for k in range(N.count[i]):
@@ -155,7 +150,63 @@ def dlvo_gather(
                 fi = fi + v
             else:
                 fi = fi - v
-    P.f[i] = P.f[i] + fi
+    return fi
+
+
+@step_kernel
+def dlvo_gather(
+    P: Particles,
+    N: Candidates,
+    C: ContactRows,
+    f_pair: wp.array(dtype=wp.vec3d),
+    status: wp.array(dtype=wp.int32),
+):
+    """DLVO pass 2, thread i: P.f[i] += dlvo_sum (its pairs' forces in candidate-row order)."""
+    i = wp.tid()
+    P.f[i] = P.f[i] + dlvo_sum(N, C, f_pair, status, i)
+
+
+@wp.func
+def bd_step(
+    P: Particles,
+    N: Candidates,
+    counter: wp.array(dtype=wp.int32),
+    seed: wp.int32,
+    kT: wp.float64,
+    eta: wp.float64,
+    dt: wp.float64,
+    rotation: wp.int32,
+    noise: wp.float64,
+    half_skin: wp.float64,
+    L: wp.vec3d,
+    periodic: wp.vec3i,
+    rebuild: wp.array(dtype=wp.int32),
+    status: wp.array(dtype=wp.int32),
+    i: int,
+):
+    """Euler-Maruyama step of particle i (bd_integrate)."""
+    step = counter[i]
+    counter[i] = step + 1
+    state = wp.rand_init(wp.int32(wp.rand_init(seed, step)), label_of(P, i))
+    a = P.radius[i]
+    pi = wp.float64(3.141592653589793)
+    dx = P.v[i] * dt
+    if P.motion[i] == wp.int8(0):
+        gamma = wp.float64(6.0) * pi * eta * a
+        amp = noise * wp.sqrt(wp.float64(2.0) * kT * dt / gamma)
+        xi = wp.vec3d(wp.float64(wp.randn(state)), wp.float64(wp.randn(state)), wp.float64(wp.randn(state)))
+        dx = (P.f[i] + external_force(P, i)) * (dt / gamma) + xi * amp
+        P.v[i] = dx / dt
+        if rotation != 0:
+            gr = wp.float64(8.0) * pi * eta * a * a * a
+            ar = noise * wp.sqrt(wp.float64(2.0) * kT * dt / gr)
+            xr = wp.vec3d(
+                wp.float64(wp.randn(state)), wp.float64(wp.randn(state)), wp.float64(wp.randn(state))
+            )
+            P.w[i] = P.t[i] / gr + xr * (ar / dt)
+    xn = P.x[i] + dx
+    ok = finite(xn) and finite(dx)
+    commit_position(i, xn, ok, P, N, half_skin, L, periodic, rebuild, status)
 
 
 @wp.kernel
@@ -181,29 +232,36 @@ def bd_integrate(
     springs integrate. rotation != 0 also integrates spins: w = T/(8 pi eta a^3) + noise.
     noise scales the Brownian term (1 = physical, 0 = deterministic drift only).
     """
+    bd_step(
+        P, N, counter, seed, kT, eta, dt, rotation, noise, half_skin, L, periodic, rebuild, status, wp.tid()
+    )
+
+
+@step_kernel
+def dlvo_gather_bd(
+    P: Particles,
+    N: Candidates,
+    C: ContactRows,
+    f_pair: wp.array(dtype=wp.vec3d),
+    counter: wp.array(dtype=wp.int32),
+    seed: wp.int32,
+    kT: wp.float64,
+    eta: wp.float64,
+    dt: wp.float64,
+    rotation: wp.int32,
+    noise: wp.float64,
+    half_skin: wp.float64,
+    L: wp.vec3d,
+    periodic: wp.vec3i,
+    rebuild: wp.array(dtype=wp.int32),
+    status: wp.array(dtype=wp.int32),
+):
+    """dlvo_gather then bd_integrate for particle i in one thread: the same operations, one
+    launch and one pass over the particle less. No race: thread i reads only the pair table
+    (written by dlvo_pairs before) and its own particle, and writes its own particle and row."""
     i = wp.tid()
-    step = counter[i]
-    counter[i] = step + 1
-    state = wp.rand_init(wp.int32(wp.rand_init(seed, step)), label_of(P, i))
-    a = P.radius[i]
-    pi = wp.float64(3.141592653589793)
-    dx = P.v[i] * dt
-    if P.motion[i] == wp.int8(0):
-        gamma = wp.float64(6.0) * pi * eta * a
-        amp = noise * wp.sqrt(wp.float64(2.0) * kT * dt / gamma)
-        xi = wp.vec3d(wp.float64(wp.randn(state)), wp.float64(wp.randn(state)), wp.float64(wp.randn(state)))
-        dx = (P.f[i] + external_force(P, i)) * (dt / gamma) + xi * amp
-        P.v[i] = dx / dt
-        if rotation != 0:
-            gr = wp.float64(8.0) * pi * eta * a * a * a
-            ar = noise * wp.sqrt(wp.float64(2.0) * kT * dt / gr)
-            xr = wp.vec3d(
-                wp.float64(wp.randn(state)), wp.float64(wp.randn(state)), wp.float64(wp.randn(state))
-            )
-            P.w[i] = P.t[i] / gr + xr * (ar / dt)
-    xn = P.x[i] + dx
-    ok = finite(xn) and finite(dx)
-    commit_position(i, xn, ok, P, N, half_skin, L, periodic, rebuild, status)
+    P.f[i] = P.f[i] + dlvo_sum(N, C, f_pair, status, i)
+    bd_step(P, N, counter, seed, kT, eta, dt, rotation, noise, half_skin, L, periodic, rebuild, status, i)
 
 
 @wp.kernel

@@ -5,7 +5,7 @@ per thread and gather_contacts 94, which caps them at 2 blocks of 256 per multip
 (25 % theoretical occupancy); both run at ~50 % of the DRAM bandwidth, latency-bound. A cap
 (CUDA __maxnreg__) trades registers for occupancy, possibly with spills. Unset (the default)
 the kernels compile as Warp chooses; WARPGEL_MAX_REGISTERS=<32..255, a multiple of 8> caps
-pair_forces, gather_contacts, the fused gathers and the two DLVO kernels, for before/after
+pair_forces, gather_contacts, the fused gathers and the DLVO kernels, for before/after
 measurements (`tools/gpu_session.sh rebuild-r64`, ...). Registers change no arithmetic (no
 FMA contraction either way), so no result changes; the CPU ignores the cap.
 """

@@ -16,6 +16,7 @@
 #   kernels at NSIZE (default 1e6); etests: the engine's CUDA tests of the rebuild
 #   rebuild-rNN / pprof-rNN (NN = 64, 72, 80, ...): the same with WARPGEL_MAX_REGISTERS=NN, the register
 #   cap of the heavy step kernels (kernels/regcap.py); compare with rebuild / pprof in the same call
+#   pprof-nofuse: pprof with WARPGEL_FUSE_TERMS=0 (the DLVO gather apart from the Brownian step);
 #   pprof-gel: the BD step once coagulated to BD_Z = 4.5 bonds per particle (the run's later part);
 #   tests-loops: the CUDA suite with WARPGEL_DEVICE_LOOPS=1 (every run and relaxation as device loops);
 #   vem-loops: the vem run with WARPGEL_DEVICE_LOOPS=1 (relaxations as device loops, engine/loops.py), after vem
@@ -69,6 +70,7 @@ for step in "$@"; do
     rebuild-256) dem_as _256 ${RSTEPS:-1000} WARPGEL_BLOCK_DIM=256 ;;
     pprof-prev) pprof_as _prev PYTHONPATH=$PWD/.devprev:/tmp/site ;;
     rebuild-r*) dem_as _r${step#rebuild-r} ${RSTEPS:-1000} WARPGEL_MAX_REGISTERS=${step#rebuild-r} ;;  # e.g. rebuild-r64
+    pprof-nofuse) pprof_as _nofuse WARPGEL_FUSE_TERMS=0 ;;  # the DLVO gather and the Brownian step apart
     pprof-gel) timeout ${T_PPROF:-200} python3 benchmarks/protocol_profile.py --device cuda --protocol bd \
                --bd-z ${BD_Z:-4.5} --json "$OUT/pprof_gel.json" 2>&1 | quiet > "$OUT/pprof_gel.log" ;;
     pprof-r*) pprof_as _r${step#pprof-r} WARPGEL_MAX_REGISTERS=${step#pprof-r} ;;

@@ -8,7 +8,7 @@ import pytest
 from warpgel.engine import ContactModel, Simulation
 from warpgel.protocols.relax import Relax
 
-from .helpers import R, random_packing
+from .helpers import random_packing
 
 
 def _grown(device, loops: bool, seed=3):
@@ -108,17 +108,32 @@ def test_run_until_counts_chunks_and_honours_the_budget():
     assert sim.run_until(128, 1, lambda ctx, loop: None) == 1 and sim.step_count == 169
     with pytest.raises(ValueError):
         sim.run_until(0, 5, lambda ctx, loop: None)
+    from warpgel.engine.loops import MAX_CHUNKS
+
+    assert sim.run_until(2, 10 * MAX_CHUNKS) == MAX_CHUNKS  # the host gets control back
 
 
-def test_recorders_keep_the_host_loop():
+def test_recorders_keep_the_host_loop(monkeypatch):
+    """A recorder needs every observation on the host: no relaxation loop runs on the device
+    then, and each check is an event."""
     sim = _grown("cpu", True)
+    loops = []
+    orig = Simulation.run_until
+
+    def counted(self, *a, **k):
+        loops.append(a)
+        return orig(self, *a, **k)
+
+    monkeypatch.setattr(Simulation, "run_until", counted)
     relax = Relax(mode="quickmin", check_every=32, max_steps=2000)
     events = []
     relax.subscribe(events.append)
-    relax.run(sim)
-    n_chunks = sum(e.kind == "chunk" for e in events)
-    assert n_chunks >= 2 and n_chunks == len([e for e in events if e.kind == "chunk"])
-    assert R > 0
+    res = relax.run(sim)
+    chunks = [e for e in events if e.kind == "chunk"]
+    assert not loops
+    assert len(chunks) == 1 + (res.steps - 1 + 31) // 32  # after the first step, then every 32
+    Relax(mode="quickmin", check_every=32, max_steps=2000).run(_grown("cpu", True))
+    assert loops  # without a recorder the same relaxation loops on the device
 
 
 @pytest.mark.cuda
@@ -135,3 +150,17 @@ def test_on_cuda_a_relaxation_is_a_replayed_loop_graph():
     sim.set_radii(sim.radii * 1.01)
     relax.run(sim)
     assert sim.graph_counts["uncaptured_steps"] <= g["uncaptured_steps"] + 64
+
+
+@pytest.mark.parametrize(("value", "on"), [("", False), ("0", False), ("1", True)])
+def test_the_environment_switch(value, on, monkeypatch):
+    monkeypatch.setenv("WARPGEL_DEVICE_LOOPS", value)
+    assert Simulation(random_packing(n=20, phi=0.2), ContactModel(), device="cpu").device_loops is on
+
+
+def test_a_bad_switch_value_is_refused_by_name(monkeypatch):
+    from warpgel.errors import InputError
+
+    monkeypatch.setenv("WARPGEL_FUSE_TERMS", "yes")
+    with pytest.raises(InputError, match="WARPGEL_FUSE_TERMS must be 0 or 1"):
+        Simulation(random_packing(n=20, phi=0.2), ContactModel(), device="cpu")

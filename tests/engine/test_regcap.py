@@ -11,7 +11,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 CAPPED = (
     "contacts.pair_forces", "contacts.gather_contacts", "brownian.dlvo_pairs",
-    "brownian.dlvo_gather", "fused.gather_damped", "fused.gather_quickmin",
+    "brownian.dlvo_gather", "brownian.dlvo_gather_bd", "fused.gather_damped", "fused.gather_quickmin",
 )  # fmt: skip
 
 SHOW = """

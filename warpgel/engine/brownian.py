@@ -118,12 +118,9 @@ class BrownianIntegrator:
         """
         return (self.seed, float(self.kT), self.viscosity, self.rotation, self.noise)
 
-    def apply(self, ctx) -> None:
-        from ..kernels import brownian as kb
-
-        launch(
-            kb.bd_integrate,
-            ctx,
+    def _own(self, ctx) -> list:
+        """The kernel arguments of this integrator (after P, N)."""
+        return [
             self.counter,
             self.seed,
             float(self.kT),
@@ -131,6 +128,35 @@ class BrownianIntegrator:
             float(ctx.dt),
             1 if self.rotation else 0,
             float(self.noise),
+        ]
+
+    def apply(self, ctx) -> None:
+        from ..kernels import brownian as kb
+
+        launch(kb.bd_integrate, ctx, *self._own(ctx))
+
+    def fuses_with(self, term) -> bool:
+        """Whether `term`, the last force term of a step, can gather inside this integrator's
+        kernel (apply_with): the DLVO force."""
+        from .forces.dlvo import DLVOForce
+
+        return isinstance(term, DLVOForce)
+
+    def apply_with(self, ctx, term) -> None:
+        """term.apply + apply in two launches instead of three: the DLVO pair pass, then
+        dlvo_gather_bd (the gather and the step in one thread per particle: the same
+        operations, so the same bits as the separate kernels)."""
+        from ..kernels import brownian as kb
+
+        f_pair = term.apply_pairs(ctx)
+        P, N, C = ctx.particles, ctx.candidates, ctx.contacts
+        wp.launch(
+            kb.dlvo_gather_bd,
+            ctx.n,
+            inputs=[P, N, C, f_pair, *self._own(ctx), float(ctx.half_skin), ctx.L, ctx.periodic, ctx.rebuild],
+            outputs=[ctx.status],
+            device=ctx.device,
+            block_dim=ctx.block,
         )
 
     def to_dict(self) -> dict:

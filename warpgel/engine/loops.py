@@ -1,8 +1,9 @@
 """Device loops: chunks of steps repeated on the device until a device-side test says stop.
 
 `run_until(sim, chunk, max_chunks, decide, key)` runs up to `max_chunks` chunks of `chunk`
-steps. After each chunk, `decide(ctx, loop)` enqueues kernels that clear loop[GO] to stop
-(e.g. a relaxation's stop rule on its on-device reduction, protocols/relax.py), then the
+steps (at most MAX_CHUNKS: the host gets control back every few seconds at worst). After
+each chunk, `decide(ctx, loop)` enqueues kernels that clear loop[GO] to stop (e.g. a
+relaxation's stop rule on its on-device reduction, protocols/relax.py), then the
 guard (kernels/loop.py) counts the chunk and stops the loop where the host check would act
 (an error, a table to grow) or when the budget is spent. On CUDA with graphs the whole loop
 is one captured graph with a while node (wp.capture_while), cached with the chunk graphs
@@ -29,6 +30,9 @@ import warp as wp
 from .status import GROW_AT, TOTAL_GROW_AT
 
 RUN_CHUNK = 64  # sim.run's default chunk, whose clock sums a device loop repeats
+# chunks per loop at most: the host gets control back (Ctrl-C, progress, a wall limit) every
+# 4 096 steps of 64 (~0.2 s at N = 8 000, ~4 s at 1e6 on an H100), at one read per loop
+MAX_CHUNKS = 64
 
 
 def loop_ok(sim, chunk: int) -> bool:
@@ -47,6 +51,7 @@ def run_until(sim, chunk: int, max_chunks: int, decide=None, key=(), clock: int 
     chunk, max_chunks = int(chunk), int(max_chunks)
     if chunk < 1 or max_chunks < 1 or not loop_ok(sim, chunk):
         raise ValueError(f"no device loop of {max_chunks} chunks of {chunk} steps here")
+    max_chunks = min(max_chunks, MAX_CHUNKS)
     if sim.neighbors.host_request:
         sim.update_neighbors()
     cuda_graph = sim.use_graph and wp.get_device(sim.device).is_cuda

@@ -10,6 +10,17 @@ from ..errors import InputError
 FUSE_MAX_N = 200_000  # the fused step's default on CUDA stops here (StepOptions.fuse)
 
 
+def env_switch(name: str, default: bool) -> bool:
+    """An on/off environment setting: "1" on, "0" off, unset or empty the default;
+    InputError for anything else."""
+    import os
+
+    v = os.environ.get(name, "").strip()
+    if v not in ("", "0", "1"):
+        raise InputError(f"{name} must be 0 or 1, got {v!r}")
+    return default if v == "" else v == "1"
+
+
 class StepOptions:
     """Needs _fuse, _serial, device, _invalidate, force_terms, _integrator, resort_every,
     _resort_at and diagnostics."""

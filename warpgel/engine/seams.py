@@ -92,6 +92,11 @@ class Integrator(Protocol):
         contact rows. The kernels' argument list is (P, N, <own>, half_skin, L, periodic,
         rebuild, status): warpgel.engine.integrators.launch writes it.
     launch_key() -> tuple: the host scalars baked into its launches.
+
+    Optional: fuses_with(term) -> bool and apply_with(ctx, term): the gather of the step's
+    last force term inside the integrator's own kernel (BrownianIntegrator with DLVOForce),
+    called instead of term.apply(ctx) and apply(ctx) while Simulation.fuse_terms is on; same
+    bits.
     """
 
     def apply(self, ctx: StepContext) -> None: ...

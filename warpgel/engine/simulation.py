@@ -7,7 +7,6 @@ docstring; docs/engine.md describes the seams, the status slots and table growth
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 import warp as wp
@@ -27,7 +26,7 @@ from .loops import loop_ok, run_until
 from .model import ContactModel
 from .neighbors import NeighborList
 from .observables import Observables, Probe
-from .options import FUSE_MAX_N, StepOptions
+from .options import FUSE_MAX_N, StepOptions, env_switch
 from .seams import ForceTerm, Integrator, StepContext
 from .state import ParticleState, StateAccess
 from .status import Diagnostics, Status
@@ -160,7 +159,10 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
         self._loop: wp.array | None = None  # device-loop flag, chunk count and budget (engine/loops.py)
         # runs repeat their chunks, and relaxations their checks, as device loops (engine/loops.py);
         # off until measured on a GPU: WARPGEL_DEVICE_LOOPS=1 turns it on
-        self.device_loops = os.environ.get("WARPGEL_DEVICE_LOOPS", "") == "1"
+        self.device_loops = env_switch("WARPGEL_DEVICE_LOOPS", False)
+        # the integrator may take the last force term's gather into its kernel (BD: the DLVO
+        # gather in the Brownian step; the same bits); WARPGEL_FUSE_TERMS=0 keeps them apart
+        self.fuse_terms = env_switch("WARPGEL_FUSE_TERMS", True)
         self._dt: float | None = None
         self.resort_every = int(resort)
         self._resort_at = 0
@@ -317,9 +319,15 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
             self.state.swap_positions()
             return
         contact_forces(ctx, serial=self._serial)
-        for term in self.force_terms:
+        terms, last = self.force_terms, None
+        if self.fuse_terms and terms and getattr(self._integrator, "fuses_with", lambda t: False)(terms[-1]):
+            terms, last = terms[:-1], terms[-1]  # the last term's gather runs in the integrator's kernel
+        for term in terms:
             term.apply(ctx)
-        self._integrator.apply(ctx)
+        if last is None:
+            self._integrator.apply(ctx)
+        else:
+            self._integrator.apply_with(ctx, last)
 
     def _launch_key(self) -> tuple:
         return (
@@ -333,6 +341,7 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
             id(self.neighbors.grid),
             self._fusing,
             self._serial,
+            self.fuse_terms,
         )
 
     def run(self, steps: int, *, chunk: int = 64) -> Simulation:

@@ -114,19 +114,27 @@ class DLVOForce:
         chunk that follows (warpgel/engine/graphs.py), never during a capture."""
         from ...kernels import brownian as kb
 
-        P, N, C, L, periodic = ctx.tables()
+        P, N, C = ctx.particles, ctx.candidates, ctx.contacts
+        wp.launch(
+            kb.dlvo_gather,
+            ctx.n,
+            inputs=[P, N, C, self.apply_pairs(ctx), ctx.status],
+            device=ctx.device,
+            block_dim=ctx.block,
+        )
+
+    def apply_pairs(self, ctx) -> wp.array:
+        """The pair pass alone (the first launch of `apply`); returns f_pair, for an
+        integrator that gathers it in its own kernel (BrownianIntegrator.apply_with)."""
+        from ...kernels import brownian as kb
+
+        P, _, C, L, periodic = ctx.tables()
         size = C.pa.shape[0]
         if self.f_pair is None or self.f_pair.shape[0] != size:
             self.f_pair = wp.empty(size, dtype=wp.vec3d, device=ctx.device)
         args = [P, C, L, periodic, self.params, self.f_pair]
         wp.launch(kb.dlvo_pairs, size, inputs=args, device=ctx.device)
-        wp.launch(
-            kb.dlvo_gather,
-            ctx.n,
-            inputs=[P, N, C, self.f_pair, ctx.status],
-            device=ctx.device,
-            block_dim=ctx.block,
-        )
+        return self.f_pair
 
     def forces_at(self, r) -> np.ndarray:
         """The device pair force (dlvo_force) at centre distances r [m] (tests, reports)."""
