@@ -100,9 +100,13 @@ class RelaxState:
 def measure(sim, kinds=None) -> RelaxState:
     """Observe `sim` (reduced on the device). kinds: restrict the particle sums to these kinds
     (contacts of such a particle with any partner count); None = all particles."""
+    return state_of(sim, sim.observe(kinds))
+
+
+def state_of(sim, a: np.ndarray) -> RelaxState:
+    """The RelaxState of a reduced observation vector `a` (kernels/relax.py columns)."""
     from ..kernels import relax as kr
 
-    a = sim.observe(kinds)
     n = int(a[kr.N_SELECTED])
     total_c = a[kr.N_CONTACTS]
     if total_c > 0:
@@ -325,8 +329,10 @@ class Relax:
         sim.run(min(max(self.min_steps, 1), self.max_steps))
         done = sim.step_count - start
         check = 0
+        last = None  # the observation a device loop ended on (the state has not moved since)
         while True:
-            s = measure(sim, self.kinds)
+            s = measure(sim, self.kinds) if last is None else state_of(sim, last)
+            last = None
             if callback is not None:
                 callback(s)
             self._check_event(sim, check, s)
@@ -340,6 +346,7 @@ class Relax:
             if full >= 1 and callback is None and self._on_device(sim):
                 decide, key = self._decide(sim, length, k), self._key(length, k)
                 check += sim.run_until(self.check_every, full, decide, key) - 1
+                last = sim.probe.read()
             else:
                 sim.run(min(self.check_every, self.max_steps - done))
             done = sim.step_count - start
