@@ -97,7 +97,14 @@ def run_until(sim, chunk: int, max_chunks: int, decide=None, key=(), clock: int 
                 g = graphs.graphs[gkey] = cap.graph
                 graphs.captures += 1
     if g is not None:
-        wp.capture_launch(g)
+        try:
+            wp.capture_launch(g)  # the first launch instantiates the graph
+        except RuntimeError as e:  # pragma: no cover - depends on driver support
+            warnings.warn(f"device loop launch failed ({e}); stepping from the host", stacklevel=3)
+            graphs.graphs.pop(gkey, None)
+            sim.device_loops = False
+            g = None
+    if g is not None:
         chunks = int(loop.numpy()[kl.CHUNKS])
     else:
         wp.capture_while(loop, body)  # uncaptured: the flag is read on the host per chunk
