@@ -166,17 +166,25 @@ def dlvo_gather(
     P.f[i] = P.f[i] + dlvo_sum(N, C, f_pair, status, i)
 
 
+@wp.struct
+class Langevin:
+    """The scalars of a Brownian step (BrownianIntegrator): noise seed, kT [J], viscosity eta
+    [Pa s], time step dt [s], rotation (0/1: integrate spins), noise scale [-]."""
+
+    seed: wp.int32
+    kT: wp.float64
+    eta: wp.float64
+    dt: wp.float64
+    rotation: wp.int32
+    noise: wp.float64
+
+
 @wp.func
 def bd_step(
     P: Particles,
     N: Candidates,
     counter: wp.array(dtype=wp.int32),
-    seed: wp.int32,
-    kT: wp.float64,
-    eta: wp.float64,
-    dt: wp.float64,
-    rotation: wp.int32,
-    noise: wp.float64,
+    s: Langevin,
     half_skin: wp.float64,
     L: wp.vec3d,
     periodic: wp.vec3i,
@@ -187,9 +195,13 @@ def bd_step(
     """Euler-Maruyama step of particle i (bd_integrate)."""
     step = counter[i]
     counter[i] = step + 1
-    state = wp.rand_init(wp.int32(wp.rand_init(seed, step)), label_of(P, i))
+    state = wp.rand_init(wp.int32(wp.rand_init(s.seed, step)), label_of(P, i))
     a = P.radius[i]
     pi = wp.float64(3.141592653589793)
+    kT = s.kT
+    eta = s.eta
+    dt = s.dt
+    noise = s.noise
     dx = P.v[i] * dt
     if P.motion[i] == wp.int8(0):
         gamma = wp.float64(6.0) * pi * eta * a
@@ -197,7 +209,7 @@ def bd_step(
         xi = wp.vec3d(wp.float64(wp.randn(state)), wp.float64(wp.randn(state)), wp.float64(wp.randn(state)))
         dx = (P.f[i] + external_force(P, i)) * (dt / gamma) + xi * amp
         P.v[i] = dx / dt
-        if rotation != 0:
+        if s.rotation != 0:
             gr = wp.float64(8.0) * pi * eta * a * a * a
             ar = noise * wp.sqrt(wp.float64(2.0) * kT * dt / gr)
             xr = wp.vec3d(
@@ -214,12 +226,7 @@ def bd_integrate(
     P: Particles,
     N: Candidates,
     counter: wp.array(dtype=wp.int32),
-    seed: wp.int32,
-    kT: wp.float64,
-    eta: wp.float64,
-    dt: wp.float64,
-    rotation: wp.int32,
-    noise: wp.float64,
+    s: Langevin,
     half_skin: wp.float64,
     L: wp.vec3d,
     periodic: wp.vec3i,
@@ -232,9 +239,7 @@ def bd_integrate(
     springs integrate. rotation != 0 also integrates spins: w = T/(8 pi eta a^3) + noise.
     noise scales the Brownian term (1 = physical, 0 = deterministic drift only).
     """
-    bd_step(
-        P, N, counter, seed, kT, eta, dt, rotation, noise, half_skin, L, periodic, rebuild, status, wp.tid()
-    )
+    bd_step(P, N, counter, s, half_skin, L, periodic, rebuild, status, wp.tid())
 
 
 @step_kernel
@@ -244,12 +249,7 @@ def dlvo_gather_bd(
     C: ContactRows,
     f_pair: wp.array(dtype=wp.vec3d),
     counter: wp.array(dtype=wp.int32),
-    seed: wp.int32,
-    kT: wp.float64,
-    eta: wp.float64,
-    dt: wp.float64,
-    rotation: wp.int32,
-    noise: wp.float64,
+    s: Langevin,
     half_skin: wp.float64,
     L: wp.vec3d,
     periodic: wp.vec3i,
@@ -261,7 +261,7 @@ def dlvo_gather_bd(
     (written by dlvo_pairs before) and its own particle, and writes its own particle and row."""
     i = wp.tid()
     P.f[i] = P.f[i] + dlvo_sum(N, C, f_pair, status, i)
-    bd_step(P, N, counter, seed, kT, eta, dt, rotation, noise, half_skin, L, periodic, rebuild, status, i)
+    bd_step(P, N, counter, s, half_skin, L, periodic, rebuild, status, i)
 
 
 @wp.kernel

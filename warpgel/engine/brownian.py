@@ -119,16 +119,18 @@ class BrownianIntegrator:
         return (self.seed, float(self.kT), self.viscosity, self.rotation, self.noise)
 
     def _own(self, ctx) -> list:
-        """The kernel arguments of this integrator (after P, N)."""
-        return [
-            self.counter,
-            self.seed,
-            float(self.kT),
-            float(self.viscosity),
-            float(ctx.dt),
-            1 if self.rotation else 0,
-            float(self.noise),
-        ]
+        """The kernel arguments of this integrator (after P, N): the noise counter and the
+        step's scalars (kernels/brownian.py Langevin)."""
+        from ..kernels import brownian as kb
+
+        s = kb.Langevin()
+        s.seed = self.seed
+        s.kT = float(self.kT)
+        s.eta = float(self.viscosity)
+        s.dt = float(ctx.dt)
+        s.rotation = 1 if self.rotation else 0
+        s.noise = float(self.noise)
+        return [self.counter, s]
 
     def apply(self, ctx) -> None:
         from ..kernels import brownian as kb
