@@ -10,9 +10,9 @@ measurements (`tools/gpu_session.sh rebuild-r64`, ...). Registers change no arit
 FMA contraction either way), so no result changes; the CPU ignores the cap.
 """
 
-import os
-
 import warp as wp
+
+from .env import multiple
 
 wp.set_module_options({"fuse_fp": False})  # (no kernels here; every kernels/ module says it)
 
@@ -21,13 +21,7 @@ ENV = "WARPGEL_MAX_REGISTERS"
 
 def max_registers() -> int | None:
     """The cap set by WARPGEL_MAX_REGISTERS (None when unset); ValueError when invalid."""
-    v = os.environ.get(ENV, "").strip()
-    if not v:
-        return None
-    n = int(v) if v.isdigit() else 0
-    if not (32 <= n <= 255 and n % 8 == 0):
-        raise ValueError(f"{ENV} must be a multiple of 8 in [32, 255], got {v!r}")
-    return n
+    return multiple(ENV, 8, 32, 255)
 
 
 def step_kernel(f):

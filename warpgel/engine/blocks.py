@@ -18,8 +18,6 @@ chains of dependent loads whatever the block.
 
 from __future__ import annotations
 
-import os
-
 import warp as wp
 
 from ..errors import InputError
@@ -46,10 +44,6 @@ def block_for(n: int, sm_count: int) -> int:
 
 def fixed_block() -> int | None:
     """The block size set by WARPGEL_BLOCK_DIM (None when unset); InputError when invalid."""
-    v = os.environ.get(ENV, "").strip()
-    if not v:
-        return None
-    b = int(v) if v.isdigit() else 0
-    if not (32 <= b <= 1024 and b % 32 == 0):
-        raise InputError(f"{ENV} must be a multiple of 32 in [32, 1024], got {v!r}")
-    return b
+    from ..kernels.env import multiple
+
+    return multiple(ENV, 32, 32, 1024, error=InputError)

@@ -52,14 +52,7 @@ def run_until(sim, chunk: int, max_chunks: int, decide=None, key=(), clock: int 
     if chunk < 1 or max_chunks < 1 or not loop_ok(sim, chunk):
         raise ValueError(f"no device loop of {max_chunks} chunks of {chunk} steps here")
     max_chunks = min(max_chunks, MAX_CHUNKS)
-    if sim.neighbors.host_request:
-        sim.update_neighbors()
-    cuda_graph = sim.use_graph and wp.get_device(sim.device).is_cuda
-    sim._fusing = sim._fusable(chunk, cuda_graph)
-    launch_key = sim._launch_key()
-    if launch_key != sim._graphs.key:
-        sim._invalidate()
-        sim._graphs.key = launch_key
+    cuda_graph, _ = sim._prepare(chunk)
     graphs = sim._graphs
     x_before = sim.state.x
     thresholds = (
@@ -70,7 +63,9 @@ def run_until(sim, chunk: int, max_chunks: int, decide=None, key=(), clock: int 
     gkey = ("loop", chunk, thresholds, key, x_before.ptr)
     if cuda_graph and gkey not in graphs.warm_loops:
         max_chunks = 1  # a warm-up chunk, uncaptured (it loads every kernel module); the next call captures
-    loop = sim._loop_array()
+    if sim._loop is None:
+        sim._loop = wp.zeros(3, dtype=wp.int32, device=sim.device)
+    loop = sim._loop
     loop.assign(np.array([1, 0, max_chunks], dtype=np.int32))
 
     def body():

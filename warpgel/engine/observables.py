@@ -303,10 +303,8 @@ class Probe:
     result."""
 
     def __init__(self, n: int, device: str):
-
         self.n_partials = probe_rows(n)
-        self.levels = fold_levels(self.n_partials, device)
-        self.partial = self.levels[0]
+        self.levels = fold_levels(self.n_partials, device)  # levels[0]: the partial rows
 
     @property
     def result(self) -> wp.array:
@@ -322,7 +320,7 @@ class Probe:
             kr.relax_partials,
             self.n_partials,
             inputs=[ctx.particles, ctx.contacts, ctx.L, ctx.periodic, kind_mask(kinds), int(ctx.n)],
-            outputs=[self.partial],
+            outputs=[self.levels[0]],
             device=ctx.device,
         )
         fold(self.levels)

@@ -11,14 +11,10 @@ FUSE_MAX_N = 200_000  # the fused step's default on CUDA stops here (StepOptions
 
 
 def env_switch(name: str, default: bool) -> bool:
-    """An on/off environment setting: "1" on, "0" off, unset or empty the default;
-    InputError for anything else."""
-    import os
+    """An on/off WARPGEL_* setting (kernels/env.py switch); InputError when not 0 or 1."""
+    from ..kernels.env import switch
 
-    v = os.environ.get(name, "").strip()
-    if v not in ("", "0", "1"):
-        raise InputError(f"{name} must be 0 or 1, got {v!r}")
-    return default if v == "" else v == "1"
+    return switch(name, default, error=InputError)
 
 
 class StepOptions:

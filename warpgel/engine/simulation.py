@@ -354,16 +354,8 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
         steps = int(steps)
         if steps < 0:
             raise InputError("steps must be >= 0")
-        if self.neighbors.host_request:
-            self.update_neighbors()  # host changes (radii, positions, a checkpoint) rebuild here
+        cuda_graph, key = self._prepare(chunk)
         done = 0
-        cuda_graph = self.use_graph and wp.get_device(self.device).is_cuda
-        self._fusing = self._fusable(int(chunk), cuda_graph)
-        key = self._launch_key()
-        if key != self._graphs.key:
-            # launch parameters are baked into captured graphs: recapture after any change
-            self._invalidate()
-            self._graphs.key = key
         while done < steps:
             k = min(chunk, steps - done)
             if self.device_loops and steps - done >= 2 * chunk and loop_ok(self, chunk):
@@ -390,6 +382,20 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
                 self._graphs.key = key
         return self
 
+    def _prepare(self, chunk: int) -> tuple[bool, tuple]:
+        """Before chunks of `chunk` steps (run, device loops): host changes (radii, positions,
+        a checkpoint) rebuilt, the fused step decided, the graphs dropped when a launch
+        parameter changed (they bake them in). Returns (graphs on CUDA, the launch key)."""
+        if self.neighbors.host_request:
+            self.update_neighbors()
+        cuda_graph = self.use_graph and wp.get_device(self.device).is_cuda
+        self._fusing = self._fusable(int(chunk), cuda_graph)
+        key = self._launch_key()
+        if key != self._graphs.key:
+            self._invalidate()
+            self._graphs.key = key
+        return cuda_graph, key
+
     def step(self) -> Simulation:
         return self.run(1)
 
@@ -398,11 +404,6 @@ class Simulation(StateAccess, Geometry, Bonds, StepOptions, Observables):
         decide(ctx, loop) enqueues after each chunk (warpgel/engine/loops.py); returns the
         chunks run."""
         return run_until(self, chunk, max_chunks, decide, key)
-
-    def _loop_array(self) -> wp.array:
-        if self._loop is None:
-            self._loop = wp.zeros(3, dtype=wp.int32, device=self.device)
-        return self._loop
 
     @property
     def graph_counts(self) -> dict:
